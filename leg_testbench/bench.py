@@ -1,0 +1,98 @@
+"""``leg-testbench bench``: overhead ratios measured in one process, on the same model.
+
+- ``bare_us_per_step``: a bare Python ``mj_step`` loop on the rig's model (the limit);
+- ``controller_us_per_step``: the runner with sensors and the rig's bench experiment's controller;
+- ``controller_vs_bare`` = bare / controller (1.0 would be free control);
+- ``recording_us_per_step`` and ``recording_vs_none`` = runner without / with both recorders at 100 Hz;
+- ``realtime_factor``: simulated / wall time of the bench experiment with recording, as a user runs it;
+- where the time goes per control tick: ``sensors_us_per_tick``, ``controller_us_per_tick``.
+Each figure is the best of ``repeats`` timings, which is the usual way to reject scheduler noise.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .experiment import prepare
+from .record import Recorder
+
+
+def _best(fn, repeats: int) -> float:
+    return min(fn() for _ in range(repeats))
+
+
+def bench_rig(rig_name: str, duration: float = 4.0, repeats: int = 3) -> dict[str, float]:
+    from experiments import get_experiment
+    from experiments.rigs import get_rig
+
+    definition = get_rig(rig_name)
+    experiment = get_experiment(definition.bench_experiment)
+    prepared = prepare(experiment, {}, seed=0)
+    model = prepared.rig.model
+    steps = int(round(duration / model.opt.timestep))
+
+    def bare() -> float:
+        data = mujoco.MjData(model)
+        previous = mujoco.get_mjcb_control()
+        mujoco.set_mjcb_control(None)
+        try:
+            step = mujoco.mj_step
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                step(model, data)
+            return time.perf_counter() - t0
+        finally:
+            mujoco.set_mjcb_control(previous)
+
+    def with_controller(record: bool) -> float:
+        p = prepare(experiment, {}, seed=0)
+        with tempfile.TemporaryDirectory() as tmp:
+            recorder = Recorder(Path(tmp), rerun=True, mcap=True) if record else None
+            t0 = time.perf_counter()
+            p.runner(recorder).run(duration, p.setup.initial_qpos)
+            return time.perf_counter() - t0
+
+    bare_s = _best(bare, repeats)
+    control_s = _best(lambda: with_controller(False), repeats)
+    record_s = _best(lambda: with_controller(True), repeats)
+
+    # Where the time goes, per control tick, on a state mid-squat.
+    runner = prepared.runner()
+    runner.rig.reset(prepared.setup.initial_qpos)
+    runner.controller.reset(runner.io)
+    runner.sensors.reset(runner.rig.data)
+    ticks = int(round(duration / prepared.setup.controller.period))
+    frame = runner.frame
+
+    def sensing() -> float:
+        t0 = time.perf_counter()
+        for _ in range(ticks):
+            runner.sensors.read(runner.rig.data, frame.values)
+        return time.perf_counter() - t0
+
+    def control() -> float:
+        step = runner.controller.step
+        t0 = time.perf_counter()
+        for k in range(ticks):
+            step(k * 1e-3, frame)
+        return time.perf_counter() - t0
+
+    sensors_s = _best(sensing, repeats)
+    controller_s = _best(control, repeats)
+    us = 1e6
+    return {
+        "bare_us_per_step": bare_s / steps * us,
+        "controller_us_per_step": control_s / steps * us,
+        "controller_vs_bare": bare_s / control_s,
+        "recording_us_per_step": record_s / steps * us,
+        "recording_vs_none": control_s / record_s,
+        "realtime_factor": duration / record_s,
+        "sensors_us_per_tick": sensors_s / ticks * us,
+        "controller_us_per_tick": controller_s / ticks * us,
+        "physics_steps_per_tick": float(np.round(prepared.setup.controller.period / model.opt.timestep)),
+    }

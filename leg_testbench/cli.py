@@ -1,0 +1,170 @@
+"""The ``leg-testbench`` command line (DESIGN.md "Command line contract").
+
+Exit codes: 0 success; 2 bad input (one line on stderr naming the problem and the valid choices);
+1 the simulation failed (the recording is closed and summary.json says what happened).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+from .errors import BadInput
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _parse_sets(items: list[str]) -> dict[str, str]:
+    overrides: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise BadInput(f"--set expects KEY=VALUE, got {item!r}")
+        overrides[key.strip()] = value.strip()
+    return overrides
+
+
+def _load_params(path: str) -> dict[str, Any]:
+    file = Path(path)
+    try:
+        values = json.loads(file.read_text())
+    except FileNotFoundError:
+        raise BadInput(f"--params: file not found: {file}") from None
+    except json.JSONDecodeError as exc:
+        raise BadInput(f"--params: {file} is not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    if isinstance(values, dict) and isinstance(values.get("params"), dict):
+        values = values["params"]  # an optimiser's best.json may wrap the parameters
+    if not isinstance(values, dict):
+        raise BadInput(f"--params: {file} must hold a JSON object of parameter names to values")
+    return values
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    from controllers import CONTROLLERS
+    from experiments import experiment_names, get_experiment
+    from experiments.rigs import get_rig, rig_names
+
+    rigs = {name: get_rig(name).description for name in rig_names()}
+    exps = {name: get_experiment(name) for name in experiment_names()}
+    listing = {
+        "rigs": [{"id": n, "description": d} for n, d in rigs.items()],
+        "controllers": [{"id": n, "description": d} for n, (_, d) in CONTROLLERS.items()],
+        "experiments": [{"id": n, "rig": e.rig, "controller": e.controller, "description": e.description}
+                        for n, e in exps.items()],
+    }
+    if args.json:
+        print(json.dumps(listing, indent=2))
+        return EXIT_OK
+    width = max(len(x["id"]) for group in listing.values() for x in group)
+    for title, group in listing.items():
+        print(f"{title}:")
+        for item in group:
+            extra = f"  [rig {item['rig']}]" if "rig" in item else ""
+            print(f"  {item['id']:<{width}}  {item['description']}{extra}")
+    return EXIT_OK
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from experiments import get_experiment
+
+    from .experiment import default_out_dir, run_experiment
+
+    experiment = get_experiment(args.experiment)
+    overrides: dict[str, Any] = _load_params(args.params) if args.params else {}
+    overrides.update(_parse_sets(args.set))
+    out_dir = Path(args.out) if args.out else default_out_dir(experiment.name)
+    show_progress = not args.quiet and sys.stderr.isatty()
+    summary = run_experiment(experiment, out_dir=out_dir, overrides=overrides, seed=args.seed,
+                             duration=args.duration, rerun=not args.no_rerun, mcap=not args.no_mcap,
+                             progress=show_progress)
+    if not args.quiet:
+        print(f"{experiment.name}: {summary['status']}  sim {summary['sim_time_s']:.2f} s in "
+              f"{summary['wall_time_s']:.2f} s (x{summary['realtime_factor']:.1f} real time) -> {out_dir}")
+        for key, value in summary["metrics"].items():
+            print(f"  {key} = {value:.4g}" if isinstance(value, float) else f"  {key} = {value}")
+    if summary["status"] != "ok":
+        print(f"leg-testbench: simulation failed: {summary.get('message', summary['status'])}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from experiments.rigs import get_rig, rig_names
+
+    from .bench import bench_rig
+
+    names = [args.rig] if args.rig else list(rig_names())
+    for name in names:
+        get_rig(name)  # unknown rig -> bad input before any timing
+    results = {name: bench_rig(name, duration=args.duration) for name in names}
+    if args.json:
+        print(json.dumps(results, indent=2))
+    else:
+        for name, figures in results.items():
+            print(f"{name}:")
+            for key, value in figures.items():
+                print(f"  {key:<24} {value:10.3f}")
+    return EXIT_OK
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    path = Path(args.file)
+    if not path.is_file():
+        raise BadInput(f"recording not found: {path}")
+    if path.suffix != ".rrd":
+        raise BadInput(f"view opens Rerun recordings (.rrd), got {path.name}")
+    exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    if not os.path.exists(exe):
+        raise BadInput("the Rerun viewer (rerun) is not installed; pip install rerun-sdk")
+    return subprocess.call([exe, str(path)])
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="leg-testbench", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("list", help="rigs, controllers, experiments")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser("run", help="run an experiment headless")
+    p.add_argument("experiment")
+    p.add_argument("--out", help="output directory (default runs/<experiment>-<timestamp>)")
+    p.add_argument("--duration", type=float, help="simulated seconds (default: the experiment's)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--params", help="JSON object of parameter values (e.g. an optimiser's best.json)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter (after --params)")
+    p.add_argument("--no-mcap", action="store_true")
+    p.add_argument("--no-rerun", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("bench", help="overhead ratios of controller and recording vs bare physics")
+    p.add_argument("--rig")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--duration", type=float, default=4.0, help="simulated seconds per timing")
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("view", help="open the Rerun viewer on a recording")
+    p.add_argument("file")
+    p.set_defaults(func=cmd_view)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except BadInput as exc:
+        print(f"leg-testbench: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

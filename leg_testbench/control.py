@@ -1,0 +1,80 @@
+"""The controller contract (DESIGN.md "The loop") and what a rig tells its controller.
+
+A controller sees only sensor readings and writes only actuator commands: it never touches MjData.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SignalInfo:
+    """One named sensor output or actuator input, in SI units."""
+
+    name: str
+    unit: str
+    low: float = -np.inf
+    high: float = np.inf
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class RigIO:
+    """Names, units and limits of a rig's sensors (inputs to the controller) and actuators (outputs)."""
+
+    rig: str
+    sensors: tuple[SignalInfo, ...]
+    actuators: tuple[SignalInfo, ...]
+    constants: Mapping[str, float] = field(default_factory=dict)  # rig figures a controller may be told
+
+    def sensor(self, name: str) -> SignalInfo:
+        for s in self.sensors:
+            if s.name == name:
+                return s
+        raise KeyError(f"rig {self.rig!r} has no sensor {name!r}; sensors: {[s.name for s in self.sensors]}")
+
+    def actuator(self, name: str) -> SignalInfo:
+        for a in self.actuators:
+            if a.name == name:
+                return a
+        raise KeyError(f"rig {self.rig!r} has no actuator {name!r}; actuators: {[a.name for a in self.actuators]}")
+
+
+@runtime_checkable
+class Controller(Protocol):
+    period: float  # control sample time [s]
+
+    def reset(self, io: RigIO) -> None: ...
+
+    def step(self, t: float, y: Mapping[str, float | np.ndarray]) -> Mapping[str, float]: ...
+
+    def signals(self) -> Mapping[str, float]: ...
+
+
+class SignalFrame(Mapping):
+    """Sensor readings of one control tick: a read-only name -> value view over one reused array.
+
+    The runner refills ``values`` in place at every control tick, so no dict is built per step.
+    Controllers that want speed may read ``frame.values[frame.index[name]]`` directly.
+    """
+
+    __slots__ = ("names", "index", "values")
+
+    def __init__(self, names: tuple[str, ...]):
+        self.names = tuple(names)
+        self.index = {n: i for i, n in enumerate(self.names)}
+        self.values = np.zeros(len(self.names))
+
+    def __getitem__(self, name: str) -> float:
+        return float(self.values[self.index[name]])
+
+    def __iter__(self):
+        return iter(self.names)
+
+    def __len__(self) -> int:
+        return len(self.names)

@@ -1,0 +1,16 @@
+"""Exceptions that the command line maps to exit codes (DESIGN.md: 2 bad input, 1 simulation failure)."""
+
+
+class BadInput(ValueError):
+    """The user asked for something that does not exist or is out of range (exit code 2)."""
+
+
+class SimulationFailed(RuntimeError):
+    """The simulation diverged or hit a safety limit (exit code 1).
+
+    ``status`` is the summary.json status string (``"diverged"``, ``"safety_stop"``, ...).
+    """
+
+    def __init__(self, status: str, message: str):
+        super().__init__(message)
+        self.status = status

@@ -1,0 +1,201 @@
+"""Sensor models: what the real machine measures, sampled at the control rate.
+
+Each spec names a physical quantity in the MuJoCo data (a joint angle, a MuJoCo sensor, an actuator
+force) and how the instrument distorts it: quantisation (encoder counts), seeded noise (Gaussian or
+uniform), a pure delay in control ticks, and for encoders a velocity estimate by backward difference
+of the quantised angle with a first-order low-pass, as a drive's FPGA would compute it.
+
+:class:`SensorSuite` turns the specs into index arrays once, so a read is a handful of vectorised
+numpy operations into a preallocated array, with no per-channel Python work.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from .control import SignalInfo
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Additive measurement noise: ``gaussian`` (amplitude = std) or ``uniform`` (in ±amplitude)."""
+
+    amplitude: float = 0.0
+    kind: str = "gaussian"
+
+    def __post_init__(self):
+        if self.kind not in ("gaussian", "uniform"):
+            raise ValueError(f"noise kind must be 'gaussian' or 'uniform', got {self.kind!r}")
+        if self.amplitude < 0:
+            raise ValueError("noise amplitude must be >= 0")
+
+
+@dataclass(frozen=True)
+class Encoder:
+    """Incremental/absolute encoder on a joint: angle quantised to 2π/counts_per_rev [rad].
+
+    With ``velocity`` set, a second output of that name carries the velocity estimate [rad/s].
+    """
+
+    name: str
+    joint: str
+    counts_per_rev: int
+    velocity: str | None = None
+    velocity_cutoff_hz: float = 100.0
+    delay: float = 0.0  # [s]
+    low: float = -math.inf
+    high: float = math.inf
+
+
+@dataclass(frozen=True)
+class ForceSensor:
+    """One component of a MuJoCo sensor (force, torque, actuatorfrc, touch...) with noise."""
+
+    name: str
+    mujoco_sensor: str
+    unit: str = "N"
+    component: int = 0
+    scale: float = 1.0  # sign or unit conversion, applied before noise
+    noise: Noise = Noise()
+    quantum: float = 0.0
+    delay: float = 0.0
+
+
+@dataclass(frozen=True)
+class ActuatorTorqueSensor:
+    """Torque sensor on a drive: the force the actuator applies (data.actuator_force) with noise."""
+
+    name: str
+    actuator: str
+    unit: str = "N m"
+    noise: Noise = Noise()
+    quantum: float = 0.0
+    delay: float = 0.0
+
+
+class SensorSuite:
+    """Reads all of a rig's sensors into one array at every control tick."""
+
+    def __init__(self, model: mujoco.MjModel, specs, period: float, seed: int = 0):
+        self.period = float(period)
+        self.rng = np.random.default_rng(seed)
+        names: list[str] = []
+        infos: list[SignalInfo] = []
+        sources = {"qpos": ([], []), "sensordata": ([], []), "actuator_force": ([], [])}
+        quantum, gauss, unif, delay, scale = [], [], [], [], []
+        velocity_pairs: list[tuple[int, int]] = []
+        cutoffs: list[float] = []
+
+        def add(name, unit, src, index, q=0.0, noise=Noise(), dly=0.0, k=1.0, low=-math.inf, high=math.inf):
+            if name in names:
+                raise ValueError(f"duplicate sensor name {name!r}")
+            out = len(names)
+            names.append(name)
+            infos.append(SignalInfo(name, unit, low, high))
+            if src is not None:
+                sources[src][0].append(index)
+                sources[src][1].append(out)
+            quantum.append(q)
+            gauss.append(noise.amplitude if noise.kind == "gaussian" else 0.0)
+            unif.append(noise.amplitude if noise.kind == "uniform" else 0.0)
+            delay.append(int(round(dly / self.period)))
+            scale.append(k)
+            return out
+
+        for spec in specs:
+            if isinstance(spec, Encoder):
+                jid = _require(model, mujoco.mjtObj.mjOBJ_JOINT, spec.joint, spec.name)
+                pos = add(spec.name, "rad", "qpos", int(model.jnt_qposadr[jid]),
+                          q=2 * math.pi / spec.counts_per_rev, dly=spec.delay, low=spec.low, high=spec.high)
+                if spec.velocity:
+                    vel = add(spec.velocity, "rad/s", None, -1, dly=spec.delay)
+                    velocity_pairs.append((vel, pos))
+                    cutoffs.append(spec.velocity_cutoff_hz)
+            elif isinstance(spec, ForceSensor):
+                sid = _require(model, mujoco.mjtObj.mjOBJ_SENSOR, spec.mujoco_sensor, spec.name)
+                if not 0 <= spec.component < model.sensor_dim[sid]:
+                    raise ValueError(f"sensor {spec.name!r}: component {spec.component} out of range")
+                add(spec.name, spec.unit, "sensordata", int(model.sensor_adr[sid]) + spec.component,
+                    q=spec.quantum, noise=spec.noise, dly=spec.delay, k=spec.scale)
+            elif isinstance(spec, ActuatorTorqueSensor):
+                aid = _require(model, mujoco.mjtObj.mjOBJ_ACTUATOR, spec.actuator, spec.name)
+                add(spec.name, spec.unit, "actuator_force", aid, q=spec.quantum, noise=spec.noise, dly=spec.delay)
+            else:
+                raise TypeError(f"unknown sensor spec {spec!r}")
+
+        self.names = tuple(names)
+        self.infos = tuple(infos)
+        n = len(names)
+        self._gather = [(src, np.array(idx, dtype=np.intp), np.array(out, dtype=np.intp))
+                        for src, (idx, out) in sources.items() if idx]
+        self._scale = np.array(scale)
+        self._any_scale = bool(np.any(self._scale != 1.0))
+        q = np.array(quantum)
+        self._q_idx = np.flatnonzero(q > 0)
+        self._q = q[self._q_idx]
+        self._gauss = np.array(gauss)
+        self._unif = np.array(unif)
+        self._any_gauss = bool(np.any(self._gauss > 0))
+        self._any_unif = bool(np.any(self._unif > 0))
+        self._vel_out = np.array([v for v, _ in velocity_pairs], dtype=np.intp)
+        self._vel_src = np.array([p for _, p in velocity_pairs], dtype=np.intp)
+        self._vel_alpha = np.array([math.exp(-2 * math.pi * fc * self.period) for fc in cutoffs])
+        self._prev_angle = np.zeros(len(velocity_pairs))
+        self._vel_state = np.zeros(len(velocity_pairs))
+        self._delay = np.array(delay, dtype=np.intp)
+        self._any_delay = bool(np.any(self._delay > 0))
+        self._ring = np.zeros((int(self._delay.max(initial=0)) + 1, n))
+        self._head = 0
+        self._cols = np.arange(n)
+        self._now = np.zeros(n)
+        self._primed = False
+
+    def reset(self, data: mujoco.MjData) -> None:
+        """Start a new run: encoders read the current pose, filters and delay lines are filled."""
+        self._primed = False
+        self._vel_state[:] = 0.0
+        self._measure(data)
+        self._prev_angle[:] = self._now[self._vel_src]
+        self._ring[:] = self._now
+        self._primed = True
+
+    def _measure(self, data: mujoco.MjData) -> None:
+        now = self._now
+        for src, idx, out in self._gather:
+            now[out] = getattr(data, src)[idx]
+        if self._any_scale:
+            now *= self._scale
+        if self._q_idx.size:
+            now[self._q_idx] = np.round(now[self._q_idx] / self._q) * self._q
+        if self._vel_out.size and self._primed:
+            angle = now[self._vel_src]
+            raw = (angle - self._prev_angle) / self.period
+            self._prev_angle[:] = angle
+            self._vel_state *= self._vel_alpha
+            self._vel_state += (1.0 - self._vel_alpha) * raw
+            now[self._vel_out] = self._vel_state
+        if self._any_gauss:
+            now += self._gauss * self.rng.standard_normal(now.size)
+        if self._any_unif:
+            now += self._unif * self.rng.uniform(-1.0, 1.0, now.size)
+
+    def read(self, data: mujoco.MjData, out: np.ndarray) -> None:
+        """One control tick: measure now, write (possibly delayed) readings into ``out``."""
+        self._measure(data)
+        if not self._any_delay:
+            out[:] = self._now
+            return
+        self._head = (self._head + 1) % self._ring.shape[0]
+        self._ring[self._head] = self._now
+        out[:] = self._ring[(self._head - self._delay) % self._ring.shape[0], self._cols]
+
+
+def _require(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str, owner: str) -> int:
+    idx = mujoco.mj_name2id(model, kind, name)
+    if idx < 0:
+        raise ValueError(f"sensor {owner!r}: the model has no {kind.name[6:].lower()} named {name!r}")
+    return idx

@@ -1,0 +1,217 @@
+"""The runner: one controller in the physics loop, at its own period, with zero-order hold.
+
+For the length of a run it installs one ``mujoco.set_mjcb_control`` callback and restores the
+previous one afterwards, also on exceptions. At every physics step the callback lets the plant's
+devices act (treadmill belts, ...), and at each controller period it samples the sensor models,
+calls the controller and holds its commands; drive limits are applied at every step. The main loop
+checks for divergence and safety limits and feeds the recorder. Everything per step works on
+preallocated arrays; between control ticks the callback returns after two comparisons.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from .actuators import DriveLimits, PowerLimitedDrive
+from .control import Controller, RigIO, SignalFrame, SignalInfo
+from .errors import SimulationFailed
+from .rig import Rig
+from .sensing import SensorSuite
+
+_SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+# MuJoCo resets the state (or zeroes a bad control) and counts a warning; any of these ends the run.
+_BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC,
+              mujoco.mjtWarning.mjWARN_BADCTRL)
+
+
+@dataclass
+class Trace:
+    """Control-rate samples of a run: time plus named columns."""
+
+    names: tuple[str, ...]
+    t: np.ndarray
+    values: np.ndarray  # (n, len(names))
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.values[:, self.names.index(name)]
+        except ValueError:
+            raise KeyError(f"no trace column {name!r}; columns: {list(self.names)}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.names
+
+
+@dataclass
+class RunResult:
+    status: str  # "ok" or the failure ("diverged", "safety_stop", ...)
+    message: str
+    sim_time: float
+    wall_time: float
+    steps: int
+    trace: Trace
+    drive_saturation: dict[str, float] = field(default_factory=dict)  # fraction of steps saturated
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_time / self.wall_time if self.wall_time > 0 else math.inf
+
+
+SafetyCheck = Callable[[mujoco.MjData], str | None]  # returns a reason to stop, or None
+
+
+class Runner:
+    """Runs one controller on one rig. Build once, ``run()`` once."""
+
+    def __init__(self, rig: Rig, controller: Controller, *, sensors: SensorSuite,
+                 devices: Sequence = (), recorder=None, safety: SafetyCheck | None = None,
+                 progress: Callable[[float], None] | None = None):
+        self.rig, self.controller, self.sensors = rig, controller, sensors
+        self.devices = tuple(devices)
+        self.recorder = recorder
+        self.safety = safety
+        self.progress = progress
+        model = rig.model
+        self.io = RigIO(
+            rig=rig.name,
+            sensors=sensors.infos,
+            actuators=tuple(_actuator_info(model, i) for i in range(model.nu)),
+            constants=rig.constants,
+        )
+        self.frame = SignalFrame(sensors.names)
+        self.command_names = rig.actuator_names()
+        drives = {d.actuator: d for d in rig.drives}
+        self.drives = DriveLimits(model, [drives.get(n, PowerLimitedDrive(n, math.inf)) for n in self.command_names])
+        self.hold = np.zeros(model.nu)
+        self._period = float(controller.period)
+        if not self._period > 0:
+            raise ValueError("controller period must be > 0")
+        self._next_tick = 0.0
+        self._active = False
+        scalar_joints = [j for j in range(model.njnt) if int(model.jnt_type[j]) in _SCALAR_JOINTS]
+        self._joint_qpos = np.array([model.jnt_qposadr[j] for j in scalar_joints], dtype=np.intp)
+        self._joint_names = tuple(model.joint(j).name for j in scalar_joints)
+
+    # -- the callback ----------------------------------------------------------------------------
+    def _callback(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        if not self._active:
+            return
+        for device in self.devices:
+            device.control(model, data)
+        if data.time >= self._next_tick - 1e-9:
+            self._tick(data)
+        self.drives.apply(data, self.hold)
+
+    def _tick(self, data: mujoco.MjData) -> None:
+        t = data.time
+        self.sensors.read(data, self.frame.values)
+        command = self.controller.step(t, self.frame)
+        hold = self.hold
+        try:
+            for i, name in enumerate(self.command_names):
+                hold[i] = command[name]
+        except KeyError as exc:
+            raise ValueError(f"controller gave no command for actuator {exc.args[0]!r}; "
+                             f"actuators: {list(self.command_names)}") from None
+        self._next_tick += self._period
+        row = self._rows[self._n]
+        row[0] = t
+        row[1:self._off_cmd] = self.frame.values
+        row[self._off_cmd:self._off_sig] = hold
+        signals = self.controller.signals()
+        for j, key in enumerate(self._signal_keys, self._off_sig):
+            row[j] = signals[key]
+        row[self._off_true:] = data.qpos[self._joint_qpos]
+        self._last = row
+        if self._n + 1 < len(self._rows):
+            self._n += 1
+
+    # -- the loop --------------------------------------------------------------------------------
+    def run(self, duration: float, initial_qpos: Mapping[str, float] | None = None) -> RunResult:
+        model, data = self.rig.model, self.rig.data
+        self.rig.reset(initial_qpos)
+        for device in self.devices:
+            device.reset(model, data)
+        self.controller.reset(self.io)
+        self.sensors.reset(data)
+        signal_keys = tuple(self.controller.signals().keys())
+        self._signal_keys = signal_keys
+        names = (("time",) + tuple(f"sensors/{n}" for n in self.sensors.names)
+                 + tuple(f"commands/{n}" for n in self.command_names)
+                 + tuple(f"controller/{k}" for k in signal_keys)
+                 + tuple(f"true/{j}" for j in self._joint_names))
+        self._off_cmd = 1 + len(self.sensors.names)
+        self._off_sig = self._off_cmd + len(self.command_names)
+        self._off_true = self._off_sig + len(signal_keys)
+        n_ticks = int(math.floor(duration / self._period + 1e-9)) + 2
+        self._rows = np.zeros((n_ticks, len(names)))
+        self._n = 0
+        self._next_tick = data.time
+        self._last = self._rows[0]
+        steps_total = int(round(duration / model.opt.timestep))
+        post = [d for d in self.devices if hasattr(d, "post_step")]
+        recorder = self.recorder
+        if recorder is not None:
+            recorder.open(model, names[1:])
+        status, message, steps = "ok", "", 0
+        warnings0 = [data.warning[w].number for w in _BAD_STATE]
+        previous = mujoco.get_mjcb_control()
+        wall0 = time.perf_counter()
+        check_every = max(1, int(round(self._period / model.opt.timestep)))
+        progress_every = max(1, steps_total // 100)
+        try:
+            self._active = True
+            mujoco.set_mjcb_control(self._callback)
+            step = mujoco.mj_step
+            for steps in range(1, steps_total + 1):
+                step(model, data)
+                for device in post:
+                    device.post_step(model, data)
+                if recorder is not None and recorder.due(data.time):
+                    recorder.sample(data.time, data, self._last[1:])
+                if steps % check_every == 0:
+                    reason = self._check(data, warnings0)
+                    if reason is not None:
+                        raise reason
+                if self.progress is not None and steps % progress_every == 0:
+                    self.progress(data.time)
+        except SimulationFailed as failure:
+            status, message = failure.status, str(failure)
+        finally:
+            self._active = False
+            mujoco.set_mjcb_control(previous)
+            wall = time.perf_counter() - wall0
+            if recorder is not None:
+                recorder.close()
+        rows = self._rows[: self._n]
+        trace = Trace(names[1:], rows[:, 0].copy(), rows[:, 1:].copy())
+        saturation = {name: float(self.drives.saturated_steps[i]) / max(steps, 1)
+                      for i, name in enumerate(self.command_names)}
+        return RunResult(status, message, float(data.time), wall, steps, trace, saturation)
+
+    def _check(self, data: mujoco.MjData, warnings0: list[int]) -> SimulationFailed | None:
+        for w, n0 in zip(_BAD_STATE, warnings0):
+            if data.warning[w].number > n0:
+                return SimulationFailed("diverged", f"simulation diverged at t={data.time:.4f} s ({w.name})")
+        if not np.isfinite(data.qacc).all():
+            return SimulationFailed("diverged", f"non-finite accelerations at t={data.time:.4f} s")
+        if self.safety is not None:
+            reason = self.safety(data)
+            if reason:
+                return SimulationFailed("safety_stop", f"safety stop at t={data.time:.4f} s: {reason}")
+        return None
+
+
+def _actuator_info(model: mujoco.MjModel, i: int) -> SignalInfo:
+    low, high = (model.actuator_ctrlrange[i] if model.actuator_ctrllimited[i] else (-math.inf, math.inf))
+    unit = "N m"
+    if int(model.actuator_trntype[i]) == int(mujoco.mjtTrn.mjTRN_JOINT):
+        joint = int(model.actuator_trnid[i, 0])
+        unit = "N" if int(model.jnt_type[joint]) == int(mujoco.mjtJoint.mjJNT_SLIDE) else "N m"
+    return SignalInfo(model.actuator(i).name, unit, float(low), float(high))

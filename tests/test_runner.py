@@ -1,0 +1,105 @@
+"""The runner: callback installed and restored, zero-order hold at the controller period,
+divergence detection, determinism."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from experiments import get_experiment
+from leg_testbench.experiment import prepare
+from leg_testbench.sim import Runner
+
+
+class Recording:
+    """A minimal controller that counts its calls and commands a known torque."""
+
+    period = 0.004
+
+    def __init__(self, fail_at=None, torque=0.0, alternate=True):
+        self.calls, self.fail_at, self.torque, self.alternate = [], fail_at, torque, alternate
+        self._cmd = {"ankle_torque": 0.0, "knee_torque": 0.0}
+
+    def reset(self, io):
+        self.io = io
+
+    def step(self, t, y):
+        self.calls.append(t)
+        if self.fail_at is not None and t >= self.fail_at:
+            raise RuntimeError("controller failure")
+        self._cmd["ankle_torque"] = self.torque if (len(self.calls) % 2 or not self.alternate) else -self.torque
+        return self._cmd
+
+    def signals(self):
+        return {"calls": float(len(self.calls))}
+
+
+def make_runner(controller):
+    p = prepare(get_experiment("int2bot-squat"), {"drive_limits": False}, seed=0)
+    return Runner(p.rig, controller, sensors=type(p.sensors)(p.rig.model, p.rig.sensor_specs, controller.period))
+
+
+def test_controller_runs_at_its_period_with_zero_order_hold():
+    controller = Recording(torque=5.0)
+    runner = make_runner(controller)
+    seen = []
+    original = runner.drives.apply
+
+    def spy(data, command):
+        original(data, command)
+        seen.append(float(data.ctrl[0]))
+
+    runner.drives.apply = spy
+    result = runner.run(0.2)
+    assert result.status == "ok"
+    # 0.2 s at 4 ms: ticks at 0, 4, ..., 196 ms (the 200 ms tick belongs to the next step)
+    np.testing.assert_allclose(np.diff(controller.calls), 0.004, atol=1e-9)
+    assert len(controller.calls) == 50
+    steps_per_tick = round(0.004 / runner.rig.model.opt.timestep)
+    held = np.array(seen).reshape(-1, steps_per_tick)
+    assert np.all(held == held[:, :1])  # constant within each control period
+    np.testing.assert_allclose(held[:, 0], [5.0 if k % 2 == 0 else -5.0 for k in range(len(held))])
+
+
+def test_callback_restored_after_run_and_after_exception():
+    def sentinel(m, d):
+        pass
+
+    mujoco.set_mjcb_control(sentinel)
+    try:
+        make_runner(Recording()).run(0.05)
+        assert mujoco.get_mjcb_control() is sentinel
+        with pytest.raises(RuntimeError, match="controller failure"):
+            make_runner(Recording(fail_at=0.02)).run(0.05)
+        assert mujoco.get_mjcb_control() is sentinel
+    finally:
+        mujoco.set_mjcb_control(None)
+
+
+@pytest.mark.parametrize("torque", [math.nan, 1e30])
+def test_divergence_stops_with_status(torque):
+    runner = make_runner(Recording(torque=torque, alternate=False))
+    runner.rig.model.actuator_ctrllimited[:] = 0  # let the absurd command through
+    result = runner.run(0.5)
+    assert result.status == "diverged"
+    assert result.sim_time < 0.01  # caught at the first check, one control period in
+    assert mujoco.get_mjcb_control() is None
+
+
+def test_safety_limit_stops_with_status():
+    controller = Recording(torque=30.0, alternate=False)
+    runner = make_runner(controller)
+    runner.safety = lambda d: "ankle beyond 0.2 rad" if abs(d.qpos[0]) > 0.2 else None
+    result = runner.run(2.0)
+    assert result.status == "safety_stop"
+    assert abs(result.trace["true/ankle"][-1]) <= 0.2 + 0.05
+
+
+def test_same_seed_same_trace_bit_for_bit():
+    exp = get_experiment("int2bot-squat")
+    traces = []
+    for _ in range(2):
+        p = prepare(exp, {}, seed=3)
+        traces.append(p.runner().run(1.0, p.setup.initial_qpos).trace.values)
+    np.testing.assert_array_equal(traces[0], traces[1])
