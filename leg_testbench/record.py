@@ -1,0 +1,709 @@
+"""Recordings: one `Recorder`, two writers (Rerun ``.rrd`` and Foxglove MCAP), decimated and batched.
+
+`Recorder.sample` only copies arrays into preallocated buffers; every `chunk` samples the buffers
+are handed to the writers, which encode a whole chunk at once:
+
+- Rerun: geometry and welded bodies once, as static data; per chunk one `send_record_batch`
+  holding every moving body's pose and every scalar as columns on the `sim_time` timeline (one
+  `log` costs ~0.1 ms and one `send_columns` ~0.2 ms, so per-sample or per-entity calls would
+  dominate a run).
+- MCAP: `/tf` and `/joint_states` are protobuf messages of the SDK's own schemas
+  (`foxglove.messages.FrameTransforms` / `JointStates`). Building SDK message objects costs
+  ~15-30 µs per sample, so the bytes are encoded here, vectorised over the chunk with numpy, and
+  logged raw on `foxglove.Channel`s carrying the SDK schemas. The encoding is plain protobuf
+  (every field written explicitly), so any protobuf reader, Foxglove included, decodes it.
+  Scalars go to one JSON channel per top-level group (`/sensors`, `/commands`, ...), formatted
+  by Arrow in C++. `/scene` (SceneUpdate) is logged once.
+
+Both writers use the MuJoCo body name as the frame: Rerun entity ``world/<body>``, MCAP frame id
+``<body>`` (parent ``world``), so Foxglove shows the `/scene` entities moving with `/tf` unaided.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import foxglove
+import mujoco
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import rerun as rr
+import rerun.blueprint as rrb
+from foxglove.channels import SceneUpdateChannel
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
+from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, FrameTransforms,
+                               JointStates, Point3, Pose, Quaternion, SceneEntity, SceneUpdate,
+                               SpherePrimitive, TriangleListPrimitive, Vector3)
+from rerun.chunk import Chunk
+
+__all__ = ["Recorder"]
+
+_G = mujoco.mjtGeom
+_PLANE_HALF = 5.0       # half size [m] drawn for an infinite plane (MuJoCo size 0)
+_PLANE_THICK = 0.002    # thickness [m] of the slab that stands in for a plane
+_SLACK = 1e-6           # of a sample period: absorbs the float drift of data.time += dt
+
+
+# ---------------------------------------------------------------------------------------------
+# What gets recorded, extracted once from the model
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Geom:
+    name: str
+    body: int
+    kind: int                      # mjtGeom
+    size: np.ndarray               # model.geom_size row
+    pos: np.ndarray                # local position in the body frame
+    quat: np.ndarray               # local orientation in the body frame, w x y z
+    rgba: np.ndarray               # 0..1
+    vertices: np.ndarray | None = None   # meshes only, in the geom frame
+    faces: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class _Layout:
+    bodies: list[str]              # index = body id; 0 is "world"
+    moving: np.ndarray             # ids of bodies not welded to the world (incl. mocap)
+    fixed_pose: np.ndarray         # (nbody, 7) xpos + xquat at qpos0, valid for welded bodies
+    geoms: list[_Geom]
+    joints: list[str]              # hinge and slide joints
+    qadr: np.ndarray
+    dadr: np.ndarray
+    scalars: list[str]
+
+
+def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, i: int, prefix: str) -> str:
+    return mujoco.mj_id2name(model, obj, i) or f"{prefix}_{i}"
+
+
+def _rgba(model: mujoco.MjModel, g: int) -> np.ndarray:
+    mat = model.geom_matid[g]
+    return np.array(model.mat_rgba[mat] if mat >= 0 else model.geom_rgba[g], dtype=float)
+
+
+def _geoms(model: mujoco.MjModel) -> list[_Geom]:
+    """Visible geoms: alpha > 0 and group <= 2 (visual groups), falling back to every visible geom
+    of a body that has none in those groups, so collision-only bodies are still drawn."""
+    drawable = {int(_G.mjGEOM_PLANE), int(_G.mjGEOM_SPHERE), int(_G.mjGEOM_CAPSULE),
+                int(_G.mjGEOM_ELLIPSOID), int(_G.mjGEOM_CYLINDER), int(_G.mjGEOM_BOX),
+                int(_G.mjGEOM_MESH)}
+    by_body: dict[int, list[int]] = {}
+    for g in range(model.ngeom):
+        if int(model.geom_type[g]) in drawable and _rgba(model, g)[3] > 0:
+            by_body.setdefault(int(model.geom_bodyid[g]), []).append(g)
+    out = []
+    for body, ids in by_body.items():
+        visual = [g for g in ids if model.geom_group[g] <= 2]
+        for g in visual or ids:
+            out.append(_geom(model, g))
+    return out
+
+
+def _geom(model: mujoco.MjModel, g: int) -> _Geom:
+    kind = int(model.geom_type[g])
+    verts = faces = None
+    if kind == _G.mjGEOM_MESH:
+        m = model.geom_dataid[g]
+        v0, nv = model.mesh_vertadr[m], model.mesh_vertnum[m]
+        f0, nf = model.mesh_faceadr[m], model.mesh_facenum[m]
+        verts = np.array(model.mesh_vert[v0:v0 + nv], dtype=np.float32)
+        faces = np.array(model.mesh_face[f0:f0 + nf], dtype=np.uint32)
+    return _Geom(_name(model, mujoco.mjtObj.mjOBJ_GEOM, g, "geom"), int(model.geom_bodyid[g]),
+                 kind, model.geom_size[g].copy(), model.geom_pos[g].copy(),
+                 model.geom_quat[g].copy(), _rgba(model, g), verts, faces)
+
+
+def _layout(model: mujoco.MjModel, scalar_names: Sequence[str]) -> _Layout:
+    bodies = ["world"] + [_name(model, mujoco.mjtObj.mjOBJ_BODY, b, "body")
+                          for b in range(1, model.nbody)]
+    moving = np.array([b for b in range(1, model.nbody) if model.body_weldid[b] != 0], dtype=int)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)   # poses of welded bodies, which never change
+    fixed = np.hstack([data.xpos, data.xquat])
+    # int(): `np.int32(3) in (mjtJoint.mjJNT_HINGE,)` is False although `==` is True.
+    hinge_slide = {int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)}
+    joint_ids = [j for j in range(model.njnt) if int(model.jnt_type[j]) in hinge_slide]
+    return _Layout(
+        bodies=bodies, moving=moving, fixed_pose=fixed, geoms=_geoms(model),
+        joints=[_name(model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in joint_ids],
+        qadr=np.array([model.jnt_qposadr[j] for j in joint_ids], dtype=int),
+        dadr=np.array([model.jnt_dofadr[j] for j in joint_ids], dtype=int),
+        scalars=list(scalar_names))
+
+
+# ---------------------------------------------------------------------------------------------
+# Sample buffers
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Samples:
+    """One chunk as the writers see it: (n, ...) arrays, joints already selected."""
+    t: np.ndarray
+    xpos: np.ndarray      # (n, nbody, 3)
+    xquat: np.ndarray     # (n, nbody, 4), w x y z
+    q: np.ndarray         # (n, njoint) hinge/slide positions
+    qd: np.ndarray
+    tau: np.ndarray       # qfrc_actuator at the joints' dofs
+    s: np.ndarray         # (n, nscalar)
+
+
+class _Buffer:
+    """Preallocated rows. Whole MuJoCo arrays are copied per sample (a contiguous copy is ~0.4 µs,
+    fancy indexing several times that); joints are picked out once per chunk."""
+
+    def __init__(self, rows: int, model: mujoco.MjModel, nscalar: int):
+        z = np.zeros
+        self.t, self.s = z(rows), z((rows, nscalar))
+        self.xpos, self.xquat = z((rows, model.nbody, 3)), z((rows, model.nbody, 4))
+        self.qpos, self.qvel, self.qfrc = z((rows, model.nq)), z((rows, model.nv)), z((rows, model.nv))
+        self.n = 0
+
+    def put(self, t: float, data: mujoco.MjData, scalars: np.ndarray) -> None:
+        i = self.n
+        self.t[i] = t
+        self.xpos[i] = data.xpos
+        self.xquat[i] = data.xquat
+        self.qpos[i] = data.qpos
+        self.qvel[i] = data.qvel
+        self.qfrc[i] = data.qfrc_actuator
+        self.s[i] = scalars
+        self.n = i + 1       # only now does the row count (a failed copy leaves no half row)
+
+    def take(self, layout: _Layout) -> _Samples:
+        """The filled rows (copies where joints are selected, views otherwise); empties the buffer."""
+        n, self.n = self.n, 0
+        return _Samples(self.t[:n], self.xpos[:n], self.xquat[:n], self.qpos[:n, layout.qadr],
+                        self.qvel[:n, layout.dadr], self.qfrc[:n, layout.dadr], self.s[:n])
+
+
+def _time_ns(t: np.ndarray) -> np.ndarray:
+    return np.maximum(np.rint(t * 1e9), 0).astype(np.int64)
+
+
+# ---------------------------------------------------------------------------------------------
+# Rerun writer
+# ---------------------------------------------------------------------------------------------
+def _u8(rgba: np.ndarray) -> list[int]:
+    return [int(round(255 * float(c))) for c in np.clip(rgba, 0, 1)]
+
+
+def _xyzw(wxyz: np.ndarray) -> np.ndarray:
+    return np.asarray(wxyz)[..., [1, 2, 3, 0]]
+
+
+def _rerun_shape(g: _Geom):
+    """Rerun archetype for a geom, in the geom's own frame (MuJoCo conventions: half sizes,
+    capsule/cylinder axis along local z)."""
+    color, s = [_u8(g.rgba)], g.size
+    if g.kind == _G.mjGEOM_BOX:
+        return rr.Boxes3D(half_sizes=[s], colors=color, fill_mode="solid")
+    if g.kind == _G.mjGEOM_PLANE:
+        hx, hy = (s[0] or _PLANE_HALF), (s[1] or _PLANE_HALF)
+        return rr.Boxes3D(half_sizes=[[hx, hy, _PLANE_THICK / 2]],
+                          centers=[[0, 0, -_PLANE_THICK / 2]], colors=color, fill_mode="solid")
+    if g.kind == _G.mjGEOM_SPHERE:
+        return rr.Ellipsoids3D(half_sizes=[[s[0]] * 3], colors=color, fill_mode="solid")
+    if g.kind == _G.mjGEOM_ELLIPSOID:
+        return rr.Ellipsoids3D(half_sizes=[s], colors=color, fill_mode="solid")
+    if g.kind == _G.mjGEOM_CAPSULE:   # Rerun capsules start at the origin and run along +z
+        return rr.Capsules3D(lengths=[2 * s[1]], radii=[s[0]], translations=[[0, 0, -s[1]]],
+                             colors=color, fill_mode="solid")
+    if g.kind == _G.mjGEOM_CYLINDER:
+        return rr.Cylinders3D(lengths=[2 * s[1]], radii=[s[0]], colors=color, fill_mode="solid")
+    return rr.Mesh3D(vertex_positions=g.vertices, triangle_indices=g.faces, albedo_factor=color[0])
+
+
+def _entity(*parts: str) -> str:
+    return "/" + "/".join(rr.escape_entity_path_part(p) for p in parts)
+
+
+class _ArrowColumns:
+    """One Arrow record batch holding every temporal entity of a chunk.
+
+    `send_columns` costs ~0.2 ms per call (per entity), mostly fixed overhead; one
+    `send_record_batch` per chunk carrying all entities costs ~40 µs per entity. The Arrow fields
+    (archetype, component, component type metadata) are copied from chunks that Rerun builds
+    itself, so what is stored is exactly what `send_columns` would store.
+    """
+
+    def __init__(self, rows_max: int):
+        t0 = [rr.TimeColumn("sim_time", duration=[0.0])]
+        pose = Chunk.from_columns("/t", t0, rr.Transform3D.columns(
+            translation=[[0.0, 0.0, 0.0]], quaternion=[[0.0, 0.0, 0.0, 1.0]])).to_record_batch().schema
+        scalar = Chunk.from_columns("/t", t0, rr.Scalars.columns(scalars=[0.0])).to_record_batch().schema
+        self.time_field = scalar.field("sim_time")
+        self.translation = pose.field("Transform3D:translation")
+        self.quaternion = pose.field("Transform3D:quaternion")
+        self.scalar = scalar.field("Scalars:scalars")
+        self._offsets = pa.array(np.arange(rows_max + 1, dtype=np.int32))  # one value per row
+        self._fields: list[pa.Field] = []
+        self._arrays: list[pa.Array] = []
+
+    def start(self, t: np.ndarray) -> None:
+        self._fields = [self.time_field]
+        self._arrays = [pa.array(_time_ns(t), type=pa.duration("ns"))]
+
+    def add(self, entity: str, template: pa.Field, values: np.ndarray) -> None:
+        """values: (n,) scalars or (n, k) fixed-size vectors; one component value per row."""
+        if values.ndim == 1:
+            inner = pa.array(values, type=template.type.value_type)
+        else:
+            flat = pa.array(np.ascontiguousarray(values, dtype=np.float32).reshape(-1))
+            inner = pa.FixedSizeListArray.from_arrays(flat, type=template.type.value_type)
+        offsets = self._offsets[:len(values) + 1]
+        self._arrays.append(pa.ListArray.from_arrays(offsets, inner, type=template.type))
+        meta = {**template.metadata, b"rerun:entity_path": entity.encode()}
+        self._fields.append(template.with_name(f"{entity}:{template.name}").with_metadata(meta))
+
+    def batch(self) -> pa.RecordBatch:
+        return pa.RecordBatch.from_arrays(self._arrays, schema=pa.schema(self._fields))
+
+
+class _RerunWriter:
+    def __init__(self, path: Path, name: str, layout: _Layout, rows_max: int):
+        self._layout = layout
+        # A fresh recording id: the default one is shared by every stream of the process.
+        self._stream = rr.RecordingStream(application_id=name, recording_id=uuid.uuid4())
+        self._stream.save(path, default_blueprint=_blueprint(layout))
+        self._bodies = [_entity("world", b) for b in layout.bodies]
+        self._scalars = [_entity("plots", *n.split("/")) for n in layout.scalars]
+        self._joints = [_entity("plots", "joints", j) for j in layout.joints]
+        self._columns = _ArrowColumns(rows_max)
+        self._log_static()
+
+    def _log_static(self) -> None:
+        st, lay = self._stream, self._layout
+        st.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        moving = set(lay.moving.tolist())
+        for b in range(1, len(lay.bodies)):
+            if b not in moving:   # welded to the world: one static pose is the whole story
+                p = lay.fixed_pose[b]
+                st.log(self._bodies[b], rr.Transform3D(translation=p[:3], quaternion=_xyzw(p[3:])),
+                       static=True)
+        for g in lay.geoms:
+            path = f"{self._bodies[g.body]}/{rr.escape_entity_path_part(g.name)}"
+            st.log(path, rr.Transform3D(translation=g.pos, quaternion=_xyzw(g.quat)),
+                   _rerun_shape(g), static=True)
+
+    def write(self, c: _Samples) -> None:
+        cols = self._columns
+        cols.start(c.t)
+        for b in self._layout.moving:
+            cols.add(self._bodies[b], cols.translation, c.xpos[:, b])
+            cols.add(self._bodies[b], cols.quaternion, _xyzw(c.xquat[:, b]))
+        for j, path in enumerate(self._scalars):
+            cols.add(path, cols.scalar, c.s[:, j])
+        for j, path in enumerate(self._joints):
+            for leaf, col in (("position", c.q), ("velocity", c.qd), ("effort", c.tau)):
+                cols.add(f"{path}/{leaf}", cols.scalar, col[:, j])
+        self._stream.send_record_batch(cols.batch(), index="sim_time")
+
+    def close(self) -> None:
+        try:
+            self._stream.flush()
+        finally:
+            self._stream.disconnect()   # writes the rrd footer
+
+
+def _blueprint(layout: _Layout) -> rrb.Blueprint:
+    """3D scene beside one time-series tab per scalar group."""
+    groups = sorted({n.split("/", 1)[0] for n in layout.scalars} | ({"joints"} if layout.joints else set()))
+    views = [rrb.Spatial3DView(origin="world", name="scene")]
+    if groups:
+        views.append(rrb.Tabs(*[rrb.TimeSeriesView(origin=f"plots/{g}", name=g) for g in groups]))
+    return rrb.Blueprint(rrb.Horizontal(*views), collapse_panels=False)
+
+
+# ---------------------------------------------------------------------------------------------
+# Protobuf, vectorised over a chunk (wire format: https://protobuf.dev/programming-guides/encoding)
+#
+# A message is a list of "pieces": constant bytes, or (rows, width) uint8 arrays. Within one batch
+# every row has the same layout, so nested length prefixes are constants. Rows are batched by the
+# byte length of their timestamp varints, the only variable-width field.
+# ---------------------------------------------------------------------------------------------
+Pieces = list  # list[bytes | np.ndarray]
+
+
+def _varint(v: int) -> bytes:
+    out = bytearray()
+    while True:
+        b, v = v & 0x7F, v >> 7
+        out.append(b | (0x80 if v else 0))
+        if not v:
+            return bytes(out)
+
+
+def _varint_len(v: np.ndarray) -> np.ndarray:
+    n = np.ones(v.shape, dtype=np.int64)
+    for k in range(1, 10):
+        n += v >= (1 << (7 * k))
+    return n
+
+
+def _varint_cols(v: np.ndarray, width: int) -> np.ndarray:
+    """Varints of exactly `width` bytes (the rows were grouped so that this is canonical)."""
+    shifts = 7 * np.arange(width, dtype=np.int64)
+    out = ((v[:, None] >> shifts) & 0x7F).astype(np.uint8)
+    out[:, :-1] |= 0x80
+    return out
+
+
+def _width(pieces: Pieces) -> int:
+    return sum(len(p) if isinstance(p, bytes) else p.shape[1] for p in pieces)
+
+
+def _sub(tag: int, pieces: Pieces) -> Pieces:
+    """A length-delimited field holding `pieces`."""
+    return [bytes([tag]) + _varint(_width(pieces)), *pieces]
+
+
+def _string(tag: int, s: str) -> bytes:
+    raw = s.encode()
+    return bytes([tag]) + _varint(len(raw)) + raw
+
+
+def _doubles(tags: bytes, cols: np.ndarray) -> np.ndarray:
+    """Fixed64 fields: cols (..., k) -> (..., 9k) bytes, each value preceded by its tag."""
+    k = cols.shape[-1]
+    out = np.empty(cols.shape + (9,), dtype=np.uint8)
+    out[..., 0] = np.frombuffer(tags, dtype=np.uint8)
+    out[..., 1:] = np.ascontiguousarray(cols, dtype="<f8")[..., None].view(np.uint8)
+    return out.reshape(cols.shape[:-1] + (9 * k,))
+
+
+def _assemble(pieces: Pieces, rows: int) -> list[bytes]:
+    """Lay the pieces side by side in one (rows, width) byte array; one message per row."""
+    width = _width(pieces)
+    blob = np.empty((rows, width), dtype=np.uint8)
+    at = 0
+    for p in pieces:
+        w = len(p) if isinstance(p, bytes) else p.shape[1]
+        blob[:, at:at + w] = np.frombuffer(p, dtype=np.uint8) if isinstance(p, bytes) else p
+        at += w
+    raw = blob.tobytes()
+    return [raw[i * width:(i + 1) * width] for i in range(rows)]
+
+
+def _encode_batched(t_ns: np.ndarray, build) -> list[bytes]:
+    """One message per row. `build(rows, stamp)` gives the pieces of the rows `rows`, where
+    `stamp` is their google.protobuf.Timestamp body, a (len(rows), w) array."""
+    sec, nsec = t_ns // 1_000_000_000, t_ns % 1_000_000_000
+    ls, ln = _varint_len(sec), _varint_len(nsec)
+    key = ls * 16 + ln
+    out: list[bytes] = [b""] * len(t_ns)
+    for k in np.unique(key):
+        rows = np.flatnonzero(key == k)
+        w_s, w_n = int(k) // 16, int(k) % 16
+        stamp = np.concatenate([np.full((len(rows), 1), 0x08, np.uint8), _varint_cols(sec[rows], w_s),
+                                np.full((len(rows), 1), 0x10, np.uint8), _varint_cols(nsec[rows], w_n)],
+                               axis=1)
+        for i, msg in zip(rows, _assemble(build(rows, stamp), len(rows))):
+            out[i] = msg
+    return out
+
+
+def _frame_transforms(layout: _Layout, c: _Samples, t_ns: np.ndarray) -> list[bytes]:
+    """foxglove.FrameTransforms: world -> every body, per row."""
+    bodies = range(1, len(layout.bodies))
+    parent = _string(0x12, "world")
+    child = {b: _string(0x1A, layout.bodies[b]) for b in bodies}
+
+    def build(rows: np.ndarray, stamp: np.ndarray) -> Pieces:
+        # translation (field 4, Vector3) and rotation (field 5, Quaternion) of all bodies at once
+        m, nb = len(rows), len(layout.bodies)
+        pose = np.empty((m, nb, 67), dtype=np.uint8)
+        pose[..., 0:2] = (0x22, 27)
+        pose[..., 2:29] = _doubles(b"\x09\x11\x19", c.xpos[rows])
+        pose[..., 29:31] = (0x2A, 36)
+        pose[..., 31:67] = _doubles(b"\x09\x11\x19\x21", _xyzw(c.xquat[rows]))
+        pieces: Pieces = []
+        for b in bodies:
+            pieces += _sub(0x0A, [*_sub(0x0A, [stamp]), parent, child[b], pose[:, b]])
+        return pieces
+
+    return _encode_batched(t_ns, build)
+
+
+def _joint_states(layout: _Layout, c: _Samples, t_ns: np.ndarray) -> list[bytes]:
+    """foxglove.JointStates: name, position, velocity, effort of every hinge/slide joint."""
+    names = [_string(0x0A, j) for j in layout.joints]
+
+    def build(rows: np.ndarray, stamp: np.ndarray) -> Pieces:
+        state = _doubles(b"\x11\x19\x29", np.stack([c.q[rows], c.qd[rows], c.tau[rows]], axis=2))
+        pieces: Pieces = _sub(0x0A, [stamp])
+        for j, name in enumerate(names):
+            pieces += _sub(0x12, [name, state[:, j]])
+        return pieces
+
+    return _encode_batched(t_ns, build)
+
+
+# ---------------------------------------------------------------------------------------------
+# JSON scalar groups
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _JsonGroup:
+    """Topic `/<group>`: the scalars 'group/a/b' as nested JSON {"a": {"b": v}} (Foxglove message
+    paths address nested keys as `/group.a.b`; a '/' inside a key could not be addressed)."""
+    topic: str
+    columns: list[int]             # scalar columns, in the order they appear in the text
+    text: list[str]                # JSON text around the values: text[k] precedes value k
+    schema: dict
+
+
+def _json_groups(names: Sequence[str]) -> list[_JsonGroup]:
+    trees: dict[str, dict] = {}
+    for i, name in enumerate(names):
+        group, *rest = name.split("/")
+        node = trees.setdefault(group, {})
+        path = rest or ["value"]
+        for part in path[:-1]:
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise ValueError(f"scalar name {name!r} nests under another scalar")
+        if path[-1] in node:
+            raise ValueError(f"scalar name {name!r} collides with another scalar")
+        node[path[-1]] = i
+    return [_json_group(g, tree) for g, tree in trees.items()]
+
+
+def _json_group(group: str, tree: dict) -> _JsonGroup:
+    columns: list[int] = []
+    text = [""]
+
+    def render(node: dict) -> dict:
+        props = {}
+        text[-1] += "{"
+        for n, (key, val) in enumerate(node.items()):
+            text[-1] += ("," if n else "") + json.dumps(key) + ":"
+            if isinstance(val, dict):
+                props[key] = {"type": "object", "properties": render(val)}
+            else:
+                columns.append(val)
+                text.append("")
+                props[key] = {"type": ["number", "null"]}
+        text[-1] += "}"
+        return props
+
+    schema = {"title": f"leg_testbench.{group}", "type": "object", "properties": render(tree)}
+    return _JsonGroup(f"/{group}", columns, text, schema)
+
+
+def _json_rows(values: np.ndarray, text: list[str]) -> list[bytes]:
+    """One JSON object per row, formatted by Arrow in C++ (~3x faster than Python's float repr,
+    and also shortest round-trip). Non-finite values become null: JSON has no NaN."""
+    finite = bool(np.isfinite(values).all())
+    parts: list = [text[0]]
+    for k in range(values.shape[1]):
+        col = pa.array(values[:, k])
+        num = pc.cast(col, pa.string())
+        parts += [num if finite else pc.if_else(pc.is_finite(col), num, "null"), text[k + 1]]
+    rows = pc.binary_join_element_wise(*parts, "")
+    return [row.encode() for row in rows.to_pylist()]
+
+
+# ---------------------------------------------------------------------------------------------
+# MCAP writer
+# ---------------------------------------------------------------------------------------------
+def _pose(pos: np.ndarray, wxyz: np.ndarray):
+    return Pose(position=Vector3(x=float(pos[0]), y=float(pos[1]), z=float(pos[2])),
+                orientation=Quaternion(x=float(wxyz[1]), y=float(wxyz[2]), z=float(wxyz[3]),
+                                       w=float(wxyz[0])))
+
+
+def _foxglove_primitives(g: _Geom) -> dict[str, list]:
+    """SceneEntity primitives for a geom, keyed by the SceneEntity field they go in."""
+    color = Color(r=float(g.rgba[0]), g=float(g.rgba[1]), b=float(g.rgba[2]), a=float(g.rgba[3]))
+    s, pose = g.size, _pose(g.pos, g.quat)
+
+    def vec(x: float, y: float, z: float) -> Vector3:
+        return Vector3(x=float(x), y=float(y), z=float(z))
+
+    if g.kind == _G.mjGEOM_BOX:
+        return {"cubes": [CubePrimitive(pose=pose, size=vec(*(2 * s)), color=color)]}
+    if g.kind == _G.mjGEOM_PLANE:
+        hx, hy = (s[0] or _PLANE_HALF), (s[1] or _PLANE_HALF)
+        slab = _pose(g.pos + _rotate(g.quat, [0, 0, -_PLANE_THICK / 2]), g.quat)
+        return {"cubes": [CubePrimitive(pose=slab, size=vec(2 * hx, 2 * hy, _PLANE_THICK), color=color)]}
+    if g.kind == _G.mjGEOM_SPHERE:
+        return {"spheres": [SpherePrimitive(pose=pose, size=vec(*[2 * s[0]] * 3), color=color)]}
+    if g.kind == _G.mjGEOM_ELLIPSOID:
+        return {"spheres": [SpherePrimitive(pose=pose, size=vec(*(2 * s)), color=color)]}
+    if g.kind in (_G.mjGEOM_CYLINDER, _G.mjGEOM_CAPSULE):
+        # top/bottom_scale default to 0 in the Python constructor (a cone): set them.
+        out = {"cylinders": [CylinderPrimitive(pose=pose, size=vec(2 * s[0], 2 * s[0], 2 * s[1]),
+                                               bottom_scale=1.0, top_scale=1.0, color=color)]}
+        if g.kind == _G.mjGEOM_CAPSULE:   # no capsule primitive: cylinder + two end spheres
+            out["spheres"] = [SpherePrimitive(pose=_pose(g.pos + _rotate(g.quat, [0, 0, z]), g.quat),
+                                              size=vec(*[2 * s[0]] * 3), color=color)
+                              for z in (-s[1], s[1])]
+        return out
+    points = [Point3(x=float(x), y=float(y), z=float(z)) for x, y, z in g.vertices.tolist()]
+    return {"triangles": [TriangleListPrimitive(pose=pose, points=points, color=color,
+                                                indices=g.faces.reshape(-1).tolist())]}
+
+
+def _rotate(wxyz: np.ndarray, v: Sequence[float]) -> np.ndarray:
+    out = np.zeros(3)
+    mujoco.mju_rotVecQuat(out, np.asarray(v, dtype=float), np.asarray(wxyz, dtype=float))
+    return out
+
+
+class _McapWriter:
+    def __init__(self, path: Path, layout: _Layout):
+        self._layout = layout
+        self._ctx = foxglove.Context()   # own context: recorders in one process stay apart
+        # zstd inline (compression_threads=0): measured faster than worker threads competing with
+        # the simulation on a 2-core machine, same file size.
+        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_threads=0)
+        self._writer = foxglove.open_mcap(path, allow_overwrite=True, context=self._ctx,
+                                          writer_options=options)
+        self._scene = SceneUpdateChannel("/scene", context=self._ctx)
+        self._tf = foxglove.Channel("/tf", schema=FrameTransforms.get_schema(),
+                                    message_encoding="protobuf", context=self._ctx)
+        self._joints = foxglove.Channel("/joint_states", schema=JointStates.get_schema(),
+                                        message_encoding="protobuf", context=self._ctx)
+        self._groups = _json_groups(layout.scalars)
+        self._json = [foxglove.Channel(g.topic, schema=g.schema, message_encoding="json",
+                                       context=self._ctx) for g in self._groups]
+        self._log_scene()
+
+    def _log_scene(self) -> None:
+        lay = self._layout
+        per_body: dict[int, dict[str, list]] = {}
+        for g in lay.geoms:
+            fields = per_body.setdefault(g.body, {})
+            for key, prims in _foxglove_primitives(g).items():
+                fields.setdefault(key, []).extend(prims)
+        # frame_locked: the entity follows its frame as /tf moves it.
+        entities = [SceneEntity(frame_id=lay.bodies[b], id=lay.bodies[b], frame_locked=True, **f)
+                    for b, f in sorted(per_body.items())]
+        self._scene.log(SceneUpdate(entities=entities), log_time=0)
+
+    def write(self, c: _Samples) -> None:
+        t_ns = _time_ns(c.t)
+        batches = [(self._tf, _frame_transforms(self._layout, c, t_ns)),
+                   (self._joints, _joint_states(self._layout, c, t_ns))]
+        batches += [(ch, _json_rows(c.s[:, g.columns], g.text))
+                    for g, ch in zip(self._groups, self._json)]
+        stamps = t_ns.tolist()
+        for channel, msgs in batches:
+            log = channel.base.log   # the encoded bytes go straight to the SDK's native channel
+            for msg, ts in zip(msgs, stamps):
+                log(msg, ts)
+
+    def close(self) -> None:
+        self._writer.close()
+
+
+# ---------------------------------------------------------------------------------------------
+# The recorder
+# ---------------------------------------------------------------------------------------------
+class Recorder:
+    """Decimated, batched recording of a MuJoCo run to ``recording.rrd`` and ``recording.mcap``.
+
+    Use: ``open(model, names)`` once; per step ``if rec.due(t): rec.sample(t, data, scalars)``;
+    ``close()`` in ``finally``. `due` is a pure query; `sample` advances the schedule.
+    """
+
+    def __init__(self, out_dir: str | Path, *, rerun: bool = True, mcap: bool = True,
+                 rate_hz: float = 100.0, name: str = "leg_testbench", chunk: int = 500):
+        if rate_hz <= 0 or chunk < 1:
+            raise ValueError(f"rate_hz must be > 0 and chunk >= 1, got {rate_hz}, {chunk}")
+        self.out_dir = Path(out_dir)
+        self.rate_hz = float(rate_hz)
+        self.name = name
+        self.chunk = int(chunk)
+        self._enabled = {"rrd": rerun, "mcap": mcap}
+        self._period = 1.0 / self.rate_hz
+        self._t0: float | None = None      # time of the first sample: the schedule's origin
+        self._next = -math.inf             # next scheduled sample time
+        self.n_samples: int = 0
+        self._writers: list[_RerunWriter | _McapWriter] = []
+        self._buf: _Buffer | None = None
+        self._layout: _Layout | None = None
+        self._closed = False
+
+    @property
+    def paths(self) -> dict[str, Path]:
+        files = {"rrd": "recording.rrd", "mcap": "recording.mcap"}
+        return {k: self.out_dir / f for k, f in files.items() if self._enabled[k]}
+
+    def open(self, model: mujoco.MjModel, scalar_names: Sequence[str]) -> None:
+        """Log the scene once and allocate the buffers. `scalar_names` are '/'-separated, SI units."""
+        if self._layout is not None:
+            raise RuntimeError("Recorder.open() called twice")
+        lay = _layout(model, scalar_names)
+        self._layout = lay
+        if not any(self._enabled.values()):
+            return
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            if self._enabled["rrd"]:
+                self._writers.append(_RerunWriter(self.paths["rrd"], self.name, lay, self.chunk))
+            if self._enabled["mcap"]:
+                self._writers.append(_McapWriter(self.paths["mcap"], lay))
+        except BaseException:
+            self._close_writers()
+            raise
+        self._buf = _Buffer(self.chunk, model, len(lay.scalars))
+
+    def due(self, t: float) -> bool:
+        """True when a sample is due at sim time `t` (decimation to rate_hz; True before the first)."""
+        return t >= self._next - _SLACK * self._period
+
+    def sample(self, t: float, data: mujoco.MjData, scalars: np.ndarray) -> None:
+        """Copy one sample into the buffers; flush a full chunk to the writers."""
+        if self._t0 is None:
+            self._t0 = t
+        # On a fixed grid from the first sample, so the rate does not drift with dt.
+        k = math.floor((t - self._t0) / self._period + _SLACK) + 1
+        self._next = self._t0 + k * self._period
+        buf = self._buf
+        if buf is not None:  # None: no writer enabled (or not opened), keep the schedule only
+            buf.put(t, data, scalars)
+        self.n_samples += 1
+        if buf is not None and buf.n == self.chunk:
+            self.flush()
+
+    def flush(self) -> None:
+        """Hand the buffered samples to the writers."""
+        buf = self._buf
+        if buf is None or buf.n == 0:
+            return
+        samples = buf.take(self._layout)
+        for w in self._writers:
+            w.write(samples)
+
+    def close(self) -> None:
+        """Flush and close both files. Idempotent; safe after an exception mid-run."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.flush()
+        finally:
+            self._close_writers()
+
+    def _close_writers(self) -> None:
+        errors = []
+        for w in self._writers:
+            try:
+                w.close()
+            except Exception as exc:   # close the other file anyway
+                errors.append(exc)
+        self._writers = []
+        self._buf = None
+        if errors:
+            raise errors[0]
+
+    def __enter__(self) -> "Recorder":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
