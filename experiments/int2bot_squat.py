@@ -4,7 +4,8 @@ Sinusoidal references, knee φ 0–110° and ankle ψ 180–125° (seed conventi
 (0.5 Hz default), starting upright at rest; computed torque alone until ``fc_switch_time`` (2.25 s),
 then with friction compensation. Metrics: mean absolute tracking error of each joint before and
 after the switch (true joint angles, degrees) and the reduction by friction compensation. The seed
-reports 1.79°/3.91° -> 1.27°/2.84° (ankle/knee) on the hardware.
+reports 1.79°/3.91° -> 1.27°/2.84° (ankle/knee) on the hardware. The reduction by friction
+compensation is measured against a second run with the same seed and compensation off.
 """
 
 from __future__ import annotations
@@ -47,6 +48,12 @@ class SquatReference:
         return self._q, self._qd, self._qdd
 
 
+def tracking_errors(result: RunResult) -> dict[str, np.ndarray]:
+    """True joint angle minus reference per joint [rad], natural convention."""
+    tr = result.trace
+    return {j: tr[f"true/{j}"] - tr[f"controller/{j}_reference"] for j in ("ankle", "knee")}
+
+
 def mean_abs_error_deg(t: np.ndarray, error: np.ndarray, start: float, stop: float) -> float:
     window = (t >= start) & (t < stop)
     if not window.any():
@@ -70,32 +77,31 @@ class Int2BotSquat(Experiment):
         controller = Int2BotTrackingController(reference, p, rig.constants, rig.definition.control_period)
         return Setup(controller=controller, initial_qpos={"ankle": 0.0, "knee": 0.0})
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any]) -> dict[str, Any]:
-        tr = result.trace
-        t = tr.t
-        ankle_err = tr["true/ankle"] - tr["controller/ankle_reference"]
-        knee_err = tr["true/knee"] - tr["controller/knee_reference"]
+    def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
+        # The compensation's effect is measured against the same run without it: the seed's
+        # before/after windows cover different phases of the squat, and "before" includes the
+        # start from rest, so their difference is not the compensation's alone.
+        return {"friction_compensation": False} if p["friction_compensation"] else None
+
+    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
+                baseline: RunResult | None = None) -> dict[str, Any]:
         switch = p["fc_switch_time"] if p["friction_compensation"] else math.inf
+        t = result.trace.t
         end = t[-1] + 1.0
         m: dict[str, Any] = {}
-        for joint, err in (("ankle", ankle_err), ("knee", knee_err)):
+        errors = tracking_errors(result)
+        for joint, err in errors.items():
             m[f"mean_abs_error_{joint}_deg_before"] = mean_abs_error_deg(t, err, 0.0, switch)
             m[f"mean_abs_error_{joint}_deg_after"] = mean_abs_error_deg(t, err, switch, end)
             m[f"max_abs_error_{joint}_deg"] = float(np.degrees(np.max(np.abs(err))))
-        # The seed compares the mean error before and after the switch, but the two windows cover
-        # different phases of the squat, and the error varies over a cycle. The reduction is
-        # therefore taken against a window of the same length starting a whole number of squat
-        # periods later (same phases), the first one that starts after the switch.
-        period = 1.0 / p["frequency_hz"]
-        phase_start = math.ceil(switch / period - 1e-9) * period if math.isfinite(switch) else math.inf
-        for joint, err in (("ankle", ankle_err), ("knee", knee_err)):
-            before = m[f"mean_abs_error_{joint}_deg_before"]
-            same_phase = mean_abs_error_deg(t, err, phase_start, phase_start + switch) \
-                if phase_start + switch <= t[-1] + 1e-9 else math.nan
-            m[f"mean_abs_error_{joint}_deg_after_same_phase"] = same_phase
-            m[f"friction_comp_error_reduction_{joint}_pct"] = (
-                100.0 * (before - same_phase) / before if before > 0 and math.isfinite(same_phase) else math.nan)
+        if baseline is not None and baseline.status == "ok":
+            for joint, err in tracking_errors(baseline).items():
+                without = mean_abs_error_deg(baseline.trace.t, err, switch, end)
+                with_fc = m[f"mean_abs_error_{joint}_deg_after"]
+                m[f"mean_abs_error_{joint}_deg_after_without_fc"] = without
+                m[f"friction_comp_error_reduction_{joint}_pct"] = 100.0 * (without - with_fc) / without
         m["mean_abs_error_after_deg"] = m["mean_abs_error_ankle_deg_after"] + m["mean_abs_error_knee_deg_after"]
+        tr = result.trace
         for joint in ("ankle", "knee"):
             torque = tr[f"commands/{joint}_torque"]
             speed = tr[f"sensors/{joint}_velocity"]

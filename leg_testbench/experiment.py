@@ -8,6 +8,7 @@ plots. :func:`run_experiment` does the rest: resolving overrides, recording, ``s
 from __future__ import annotations
 
 import json
+import math
 import platform
 import sys
 import time
@@ -49,7 +50,14 @@ class Experiment:
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         raise NotImplementedError
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any]) -> dict[str, Any]:
+    def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
+        """Overrides for a comparison run with the same seed (e.g. a feature switched off), or None.
+
+        When given, run_experiment also runs the baseline (unrecorded) and hands it to metrics()."""
+        return None
+
+    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
+                baseline: RunResult | None = None) -> dict[str, Any]:
         raise NotImplementedError
 
     def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
@@ -129,7 +137,7 @@ def run_experiment(experiment: Experiment, *, out_dir: Path, overrides: Mapping[
     duration = experiment.duration if duration is None else float(duration)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    recorder = Recorder(out_dir, rerun=rerun, mcap=mcap, name=f"leg_testbench/{experiment.name}") if (rerun or mcap) else None
+    recorder = Recorder(out_dir, rerun=rerun, mcap=mcap, name=f"leg_testbench-{experiment.name}") if (rerun or mcap) else None
     bar = _progress_bar(duration, experiment.name) if progress else None
     try:
         runner = prepared.runner(recorder, progress=(lambda t: bar.update(t - bar.n)) if bar else None)
@@ -137,7 +145,13 @@ def run_experiment(experiment: Experiment, *, out_dir: Path, overrides: Mapping[
     finally:
         if bar is not None:
             bar.close()
-    metrics = experiment.metrics(result, prepared.rig, prepared.params) if result.trace.t.size else {}
+    baseline = None
+    baseline_overrides = experiment.baseline(prepared.params)
+    if baseline_overrides is not None and result.status == "ok":
+        comparison = prepare(experiment, {**(overrides or {}), **baseline_overrides}, seed)
+        baseline = comparison.runner().run(duration, comparison.setup.initial_qpos)
+    metrics = experiment.metrics(result, prepared.rig, prepared.params, baseline) if result.trace.t.size else {}
+    metrics = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in metrics.items()}
     summary = {
         "experiment": experiment.name,
         "rig": experiment.rig,

@@ -28,6 +28,7 @@ _SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SL
 # MuJoCo resets the state (or zeroes a bad control) and counts a warning; any of these ends the run.
 _BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC,
               mujoco.mjtWarning.mjWARN_BADCTRL)
+_BAD_STATE_IDX = np.array([int(w) for w in _BAD_STATE], dtype=np.intp)
 
 
 @dataclass
@@ -78,17 +79,20 @@ class Runner:
         self.safety = safety
         self.progress = progress
         model = rig.model
+        # Actuators driven by devices (treadmill belts, ...) are not the controller's to command.
+        owned = {model.actuator(int(i)).name for d in self.devices if hasattr(d, "owned_actuators")
+                 for i in d.owned_actuators(model)}
+        self.command_names = tuple(n for n in rig.actuator_names() if n not in owned)
         self.io = RigIO(
             rig=rig.name,
             sensors=sensors.infos,
-            actuators=tuple(_actuator_info(model, i) for i in range(model.nu)),
+            actuators=tuple(actuator_info(model, rig.actuator_id(n)) for n in self.command_names),
             constants=rig.constants,
         )
         self.frame = SignalFrame(sensors.names)
-        self.command_names = rig.actuator_names()
         drives = {d.actuator: d for d in rig.drives}
         self.drives = DriveLimits(model, [drives.get(n, PowerLimitedDrive(n, math.inf)) for n in self.command_names])
-        self.hold = np.zeros(model.nu)
+        self.hold = np.zeros(len(self.command_names))
         self._period = float(controller.period)
         if not self._period > 0:
             raise ValueError("controller period must be > 0")
@@ -160,10 +164,12 @@ class Runner:
         if recorder is not None:
             recorder.open(model, names[1:])
         status, message, steps = "ok", "", 0
-        warnings0 = [data.warning[w].number for w in _BAD_STATE]
+        self._warnings = data.warning.number  # a live view into MjData
+        warnings0 = int(self._warnings[_BAD_STATE_IDX].sum())
         previous = mujoco.get_mjcb_control()
         wall0 = time.perf_counter()
-        check_every = max(1, int(round(self._period / model.opt.timestep)))
+        # Divergence and safety are checked every ~5 ms of simulated time (at least every step).
+        check_every = max(1, int(round(0.005 / model.opt.timestep)))
         progress_every = max(1, steps_total // 100)
         try:
             self._active = True
@@ -195,12 +201,11 @@ class Runner:
                       for i, name in enumerate(self.command_names)}
         return RunResult(status, message, float(data.time), wall, steps, trace, saturation)
 
-    def _check(self, data: mujoco.MjData, warnings0: list[int]) -> SimulationFailed | None:
-        for w, n0 in zip(_BAD_STATE, warnings0):
-            if data.warning[w].number > n0:
-                return SimulationFailed("diverged", f"simulation diverged at t={data.time:.4f} s ({w.name})")
-        if not np.isfinite(data.qacc).all():
-            return SimulationFailed("diverged", f"non-finite accelerations at t={data.time:.4f} s")
+    def _check(self, data: mujoco.MjData, warnings0: int) -> SimulationFailed | None:
+        # MuJoCo's own checks catch NaN/Inf/huge qpos, qvel, qacc and ctrl and count a warning.
+        if self._warnings[_BAD_STATE_IDX].sum() > warnings0:
+            which = [w.name for w in _BAD_STATE if self._warnings[int(w)] > 0]
+            return SimulationFailed("diverged", f"simulation diverged at t={data.time:.4f} s ({', '.join(which)})")
         if self.safety is not None:
             reason = self.safety(data)
             if reason:
@@ -208,7 +213,7 @@ class Runner:
         return None
 
 
-def _actuator_info(model: mujoco.MjModel, i: int) -> SignalInfo:
+def actuator_info(model: mujoco.MjModel, i: int) -> SignalInfo:
     low, high = (model.actuator_ctrlrange[i] if model.actuator_ctrllimited[i] else (-math.inf, math.inf))
     unit = "N m"
     if int(model.actuator_trntype[i]) == int(mujoco.mjtTrn.mjTRN_JOINT):

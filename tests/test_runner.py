@@ -2,6 +2,7 @@
 divergence detection, determinism."""
 
 import math
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -103,3 +104,32 @@ def test_same_seed_same_trace_bit_for_bit():
         p = prepare(exp, {}, seed=3)
         traces.append(p.runner().run(1.0, p.setup.initial_qpos).trace.values)
     np.testing.assert_array_equal(traces[0], traces[1])
+
+
+def test_device_actuators_are_not_controller_commands():
+    """A treadmill's belt motor is the device's: the runner neither offers it to the controller
+    nor overwrites the ctrl the device wrote."""
+    from leg_testbench.rig import Rig, RigDefinition
+    from leg_testbench.sensing import SensorSuite
+    from leg_testbench.treadmill import Treadmill
+
+    class Still:
+        period = 0.002
+
+        def reset(self, io):
+            self.actuators = [a.name for a in io.actuators]
+
+        def step(self, t, y):
+            return {}
+
+        def signals(self):
+            return {}
+
+    rig = Rig(RigDefinition(name="treadmill", scene=Path("common/treadmill.xml"), description="treadmill alone"))
+    controller = Still()
+    treadmill = Treadmill(1.2)
+    runner = Runner(rig, controller, sensors=SensorSuite(rig.model, (), controller.period), devices=[treadmill])
+    result = runner.run(0.5)
+    assert result.status == "ok"
+    assert controller.actuators == []
+    assert treadmill.belt_speed(rig.data, "belt") == pytest.approx(1.2, rel=1e-3)

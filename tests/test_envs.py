@@ -1,0 +1,217 @@
+"""The learning interface: dm_env specs from the rig, the runner's sensors and drive physics, overrides."""
+
+from __future__ import annotations
+
+import collections
+import math
+import unittest
+
+import dm_env
+import mujoco
+import numpy as np
+import pytest
+from dm_env import test_utils
+
+from experiments.rigs import get_rig
+from leg_testbench import envs
+from leg_testbench.errors import BadInput
+from leg_testbench.rig import Rig
+from leg_testbench.sensing import SensorSuite
+from leg_testbench.sim import Runner
+
+ACTUATORS = ("ankle_torque", "knee_torque")
+SENSORS = ("ankle_angle", "ankle_velocity", "knee_angle", "knee_velocity", "ankle_motor_torque", "knee_motor_torque")
+
+
+def _random_actions(spec, n, seed=0):
+    rng = np.random.default_rng(seed)
+    return [rng.uniform(spec.minimum, spec.maximum) for _ in range(n)]
+
+
+class Int2botEnvContract(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    """dm_env's own contract checks (reset/step types, every observation/reward/discount vs its spec)."""
+
+    def make_object_under_test(self):
+        return envs.load("int2bot", episode_length_s=0.05)  # 50 steps: 200 actions cross episode ends
+
+    def make_action_sequence(self):
+        yield from _random_actions(self.environment.action_spec(), 200)
+
+
+def test_specs_come_from_the_rig():
+    env = envs.load("int2bot")
+    spec = env.action_spec()
+    assert spec.shape == (2,) and spec.dtype == np.float64
+    assert tuple(spec.name.split("\t")) == ACTUATORS == env.action_names
+    model = mujoco.MjModel.from_xml_path(str(get_rig("int2bot").scene_path))
+    np.testing.assert_array_equal(spec.minimum, model.actuator_ctrlrange[:, 0])
+    np.testing.assert_array_equal(spec.maximum, model.actuator_ctrlrange[:, 1])
+    np.testing.assert_array_equal(spec.maximum, [300.0, 20.0])
+    obs_spec = env.observation_spec()
+    assert isinstance(obs_spec, collections.OrderedDict)
+    assert tuple(obs_spec) == SENSORS == env.sensor_names == tuple(s.name for s in env.io.sensors)
+    assert all(s.shape == (1,) and s.dtype == np.float64 for s in obs_spec.values())
+
+
+def test_flat_observation_is_one_vector_in_sensor_order():
+    env = envs.load("int2bot", flat_observation=True)
+    spec = env.observation_spec()["observations"]
+    assert spec.shape == (6,) and tuple(spec.name.split("\t")) == SENSORS
+    env.reset()
+    step = env.step(np.array([300.0, 20.0]))
+    spec.validate(step.observation["observations"])
+    np.testing.assert_array_equal(step.observation["observations"][4:], [150.0, 4.0])  # drive-limited torques
+
+
+def test_random_actions_give_valid_finite_observations():
+    env = envs.load("int2bot")
+    spec, obs_spec = env.action_spec(), env.observation_spec()
+    env.reset()
+    moved = 0.0
+    for action in _random_actions(spec, 200, seed=1):
+        step = env.step(action)
+        assert step.step_type == dm_env.StepType.MID and step.reward == 0.0 and step.discount == 1.0
+        for name, value in step.observation.items():
+            obs_spec[name].validate(value)
+            assert np.isfinite(value).all()
+        moved = max(moved, abs(step.observation["ankle_angle"][0]))
+    assert moved > 1e-3  # the random torques really drove the plant
+
+
+def test_encoder_quantisation_is_observed():
+    env = envs.load("int2bot")
+    quantum = 2 * math.pi / 40_000
+    env.reset()
+    offsets = []
+    for action in _random_actions(env.action_spec(), 100, seed=2):
+        angle = env.step(action).observation["ankle_angle"][0]
+        assert abs(angle - round(angle / quantum) * quantum) < 1e-12
+        offsets.append(env.physics.named.data.qpos["ankle"] - angle)
+    assert np.max(np.abs(offsets)) <= quantum / 2 + 1e-15
+    assert np.max(np.abs(offsets)) > quantum / 100  # not the true angle
+
+
+@pytest.mark.parametrize("period", [None, 0.002])
+def test_physics_time_is_steps_times_control_period(period):
+    env = envs.load("int2bot", control_period=period)
+    expected_period = 0.001 if period is None else period
+    assert env.control_timestep() == pytest.approx(expected_period, abs=1e-15)
+    env.reset()
+    for k, action in enumerate(_random_actions(env.action_spec(), 37), start=1):
+        env.step(action)
+        assert env.physics.time() == pytest.approx(k * expected_period, abs=1e-12)
+
+
+def test_bad_control_period_is_bad_input():
+    with pytest.raises(BadInput, match="control_period"):
+        envs.load("int2bot", control_period=0.0012)  # not a multiple of the 0.5 ms timestep
+
+
+def test_episode_ends_after_its_length():
+    env = envs.load("int2bot", episode_length_s=0.02)
+    env.reset()
+    steps = [env.step(np.zeros(2)) for _ in range(20)]
+    assert [s.step_type for s in steps[:-1]] == [dm_env.StepType.MID] * 19
+    assert steps[-1].step_type == dm_env.StepType.LAST and steps[-1].discount == 1.0
+    assert env.step(np.zeros(2)).step_type == dm_env.StepType.FIRST
+
+
+def test_divergence_ends_the_episode_with_discount_zero():
+    env = envs.load("int2bot")
+    env.reset()
+    env.step(np.zeros(2))
+    env.physics.data.qvel[:] = np.nan  # MuJoCo will report mjWARN_BADQVEL and reset the state
+    step = env.step(np.zeros(2))
+    assert step.step_type == dm_env.StepType.LAST and step.discount == 0.0
+    assert mujoco.get_mjcb_control() is None  # the substep callback was restored
+    assert env.step(np.zeros(2)).step_type == dm_env.StepType.FIRST
+    assert not env.physics.diverged
+
+
+def test_overrides_reach_the_compiled_model():
+    env = envs.load("int2bot", {"shank_length": 0.5})
+    body_pos = env.physics.named.model.body_pos
+    assert body_pos["thigh", "z"] == pytest.approx(0.5, abs=1e-12)  # the knee, above the ankle joint
+    env.reset()
+    knee_above_ankle = env.physics.named.data.xpos["thigh", "z"] - env.physics.named.data.xpos["shank", "z"]
+    assert knee_above_ankle == pytest.approx(0.5, abs=1e-12)
+    default = envs.load("int2bot")  # keep a reference: dm_control's named indexers hold weak ones
+    assert default.physics.named.model.body_pos["thigh", "z"] == pytest.approx(0.6, abs=1e-12)
+    with pytest.raises(BadInput, match="shank_lenght"):
+        envs.load("int2bot", {"shank_lenght": 0.5})
+
+
+def test_drive_limits_act_at_every_substep():
+    env = envs.load("int2bot")  # 2 physics substeps per 1 ms control period
+    env.reset()
+    for _ in range(50):
+        env.step(np.array([300.0, 20.0]))  # both beyond the drives' peak torques (150 and 4 N m)
+        speed = abs(env.physics.named.data.qvel["knee"])
+        knee_limit = min(4.0, 10.0 / speed)  # knee: peak power 10 W, from the speed one substep earlier
+        assert env.physics.named.data.ctrl["knee_torque"] == pytest.approx(knee_limit, rel=0.02)
+        assert env.physics.named.data.ctrl["ankle_torque"] == 150.0
+    assert env.physics.named.data.ctrl["knee_torque"] < 3.0  # the power limit, not the peak torque
+    np.testing.assert_array_equal(env.physics.drives.saturated_steps, [100, 100])  # every substep
+    unlimited = envs.load("int2bot", {"drive_limits": False})
+    unlimited.reset()
+    unlimited.step(np.array([300.0, 20.0]))
+    np.testing.assert_array_equal(unlimited.physics.data.ctrl, [300.0, 20.0])
+
+
+def test_same_seed_and_actions_give_identical_observations():
+    def rollout(seed):
+        env = envs.load("int2bot", seed=seed)
+        out = [np.concatenate(list(env.reset().observation.values()))]
+        for action in _random_actions(env.action_spec(), 100, seed=3):
+            out.append(np.concatenate(list(env.step(action).observation.values())))
+        return np.array(out)
+
+    a, b = rollout(7), rollout(7)
+    np.testing.assert_array_equal(a, b)
+    assert np.ptp(a[:, 0]) > 0  # the trajectory is not trivially constant
+
+
+def test_task_reward_and_initial_pose():
+    class Squat:
+        initial_qpos = {"knee": 0.5}
+
+        def reward(self, physics, observation):
+            return -abs(observation["knee_angle"][0] - 0.5)
+
+    env = envs.load("int2bot", task=Squat())
+    first = env.reset()
+    assert first.observation["knee_angle"][0] == pytest.approx(0.5, abs=2 * math.pi / 108_000)
+    step = env.step(np.zeros(2))
+    assert step.reward == pytest.approx(-abs(step.observation["knee_angle"][0] - 0.5), abs=0)
+    assert step.reward < 0.0
+
+
+class _Constant:
+    period = 0.001
+
+    def __init__(self, command):
+        self.command = command
+
+    def reset(self, io):
+        pass
+
+    def step(self, t, y):
+        return self.command
+
+    def signals(self):
+        return {}
+
+
+def test_matches_the_runner_under_a_constant_command():
+    command = {"ankle_torque": 40.0, "knee_torque": -3.0}
+    rig = Rig(get_rig("int2bot"))
+    runner = Runner(rig, _Constant(command), sensors=SensorSuite(rig.model, rig.sensor_specs, 0.001, seed=0))
+    result = runner.run(0.05)
+    env = envs.load("int2bot")
+    rows = [np.array([env.reset().observation[n][0] for n in SENSORS])]
+    for _ in range(len(result.trace.t) - 1):
+        step = env.step(np.array([command["ankle_torque"], command["knee_torque"]]))
+        rows.append(np.array([step.observation[n][0] for n in SENSORS]))
+    expected = np.column_stack([result.trace[f"sensors/{n}"] for n in SENSORS])
+    np.testing.assert_array_equal(np.array(rows), expected)  # bit for bit
+    assert np.ptp(expected[:, 0]) > 1e-3
