@@ -30,42 +30,48 @@ class PowerLimitedDrive:
 
 
 class DriveLimits:
-    """Clips held actuator commands to each drive's speed-dependent torque limit, vectorised."""
+    """Writes held actuator commands into data.ctrl, clipped to each drive's speed-dependent limit.
+
+    Rigs have a handful of drives, so a loop over Python floats beats numpy's per-call overhead
+    here (this runs at every physics step); drives without limits are a plain copy.
+    """
 
     def __init__(self, model: mujoco.MjModel, drives):
-        ids, dofs, peak_torque, peak_power = [], [], [], []
-        for drive in drives:
+        self._limited: list[tuple[int, int, int, float, float]] = []  # (slot, actuator, dof, torque, power)
+        self._free: list[tuple[int, int]] = []  # (slot, actuator)
+        ids = []
+        for slot, drive in enumerate(drives):
             aid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, drive.actuator)
             if aid < 0:
                 raise ValueError(f"drive {drive.actuator!r}: no such actuator in the model")
+            ids.append(aid)
+            if drive.peak_torque == math.inf and drive.peak_power == math.inf:
+                self._free.append((slot, aid))
+                continue
             if int(model.actuator_trntype[aid]) != int(mujoco.mjtTrn.mjTRN_JOINT):
                 raise ValueError(f"drive {drive.actuator!r}: only joint actuators are supported")
             joint = int(model.actuator_trnid[aid, 0])
-            ids.append(aid)
-            dofs.append(int(model.jnt_dofadr[joint]))
-            peak_torque.append(drive.peak_torque)
-            peak_power.append(drive.peak_power)
+            self._limited.append((slot, aid, int(model.jnt_dofadr[joint]), float(drive.peak_torque),
+                                  float(drive.peak_power)))
         self.actuator_ids = np.array(ids, dtype=np.intp)
-        self._dofs = np.array(dofs, dtype=np.intp)
-        self._peak_torque = np.array(peak_torque, dtype=float)
-        self._peak_power = np.array(peak_power, dtype=float)
-        self._limit = np.zeros(len(ids))
-        self._speed = np.zeros(len(ids))
         self.saturated_steps = np.zeros(len(ids), dtype=np.int64)
 
     def __len__(self) -> int:
         return len(self.actuator_ids)
 
     def apply(self, data: mujoco.MjData, command: np.ndarray) -> None:
-        """Write ``command`` (one value per drive) into data.ctrl, limited at the current speed."""
-        speed = self._speed
-        np.abs(data.qvel[self._dofs], out=speed)
-        np.maximum(speed, 1e-9, out=speed)
-        np.divide(self._peak_power, speed, out=self._limit)
-        np.minimum(self._limit, self._peak_torque, out=self._limit)
-        saturated = np.abs(command) > self._limit
-        if saturated.any():
-            self.saturated_steps += saturated
-            data.ctrl[self.actuator_ids] = np.clip(command, -self._limit, self._limit)
-        else:
-            data.ctrl[self.actuator_ids] = command
+        """Write ``command`` (one value per drive, in drive order) into data.ctrl."""
+        ctrl, qvel = data.ctrl, data.qvel
+        for slot, aid in self._free:
+            ctrl[aid] = command[slot]
+        for slot, aid, dof, peak_torque, peak_power in self._limited:
+            speed = abs(qvel[dof])
+            limit = peak_torque if speed * peak_torque <= peak_power else peak_power / speed
+            value = command[slot]
+            if value > limit:
+                value = limit
+                self.saturated_steps[slot] += 1
+            elif value < -limit:
+                value = -limit
+                self.saturated_steps[slot] += 1
+            ctrl[aid] = value

@@ -21,7 +21,7 @@ from .control import Controller
 from .errors import BadInput
 from .rig import Param, Rig, RigDefinition, resolve_params
 from .sensing import SensorSuite
-from .sim import RunResult, Runner, SafetyCheck
+from .sim import RunResult, Runner, SafetyCheck, combine_checks, joint_range_check
 
 
 @dataclass
@@ -93,8 +93,10 @@ class Prepared:
     seed: int
 
     def runner(self, recorder=None, progress=None) -> Runner:
+        margin = self.rig.definition.joint_range_margin
+        rig_safety = joint_range_check(self.rig.model, margin(self.rig.params)) if margin else None
         return Runner(self.rig, self.setup.controller, sensors=self.sensors, devices=self.setup.devices,
-                      recorder=recorder, safety=self.setup.safety, progress=progress)
+                      recorder=recorder, safety=combine_checks(rig_safety, self.setup.safety), progress=progress)
 
     def config(self) -> dict[str, Any]:
         return {**self.rig.params, **self.params}

@@ -86,6 +86,14 @@ def resolve_params(declared: Sequence[Param], overrides: Mapping[str, Any], *, w
 SpecEdit = Callable[[mujoco.MjSpec, Mapping[str, Any]], None]
 
 
+def spec_element(spec: mujoco.MjSpec, kind: str, name: str):
+    """``spec.body(name)`` etc., but a missing element is a KeyError naming it (MjSpec returns None)."""
+    element = getattr(spec, kind)(name)
+    if element is None:
+        raise KeyError(f"the model has no {kind} named {name!r}")
+    return element
+
+
 @dataclass(frozen=True)
 class RigDefinition:
     """Everything rig-specific that the engine needs to build a rig."""
@@ -100,6 +108,8 @@ class RigDefinition:
     constants: Callable[[Mapping[str, Any]], Mapping[str, float]] | None = None  # figures told to controllers
     control_period: float = 0.001
     bench_experiment: str = ""  # the experiment `leg-testbench bench` times on this rig
+    # The rig's own safety limits: params -> margin [rad] beyond the joint ranges that stops a run.
+    joint_range_margin: Callable[[Mapping[str, Any]], float] | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
 
     @property

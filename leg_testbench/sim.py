@@ -67,6 +67,43 @@ class RunResult:
 SafetyCheck = Callable[[mujoco.MjData], str | None]  # returns a reason to stop, or None
 
 
+def joint_range_check(model: mujoco.MjModel, margin: float) -> SafetyCheck | None:
+    """Stop when a limited hinge/slide joint is beyond its range by more than ``margin`` [rad or m]:
+    the soft limit gave way, as a limit switch would report on hardware."""
+    joints = [j for j in range(model.njnt) if model.jnt_limited[j] and int(model.jnt_type[j]) in _SCALAR_JOINTS]
+    if not joints:
+        return None
+    adr = np.array([model.jnt_qposadr[j] for j in joints], dtype=np.intp)
+    low = model.jnt_range[joints, 0] - margin
+    high = model.jnt_range[joints, 1] + margin
+    names = [model.joint(j).name for j in joints]
+
+    def check(data: mujoco.MjData) -> str | None:
+        q = data.qpos[adr]
+        outside = (q < low) | (q > high)
+        if outside.any():
+            i = int(np.flatnonzero(outside)[0])
+            return f"joint {names[i]!r} at {q[i]:.3f} beyond its range [{low[i] + margin:.3f}, {high[i] - margin:.3f}]"
+        return None
+
+    return check
+
+
+def combine_checks(*checks: SafetyCheck | None) -> SafetyCheck | None:
+    active = [c for c in checks if c is not None]
+    if len(active) <= 1:
+        return active[0] if active else None
+
+    def check(data: mujoco.MjData) -> str | None:
+        for c in active:
+            reason = c(data)
+            if reason:
+                return reason
+        return None
+
+    return check
+
+
 class Runner:
     """Runs one controller on one rig. Build once, ``run()`` once."""
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from leg_testbench.actuators import PowerLimitedDrive
 from leg_testbench.errors import BadInput
-from leg_testbench.rig import Param, RigDefinition
+from leg_testbench.rig import Param, RigDefinition, spec_element
 from leg_testbench.sensing import ActuatorTorqueSensor, Encoder
 
 # Table III, at the default 0.6 m shank and thigh.
@@ -63,6 +63,8 @@ PARAMS = (
     Param("drive_limits", True, "", "apply the drives' torque/power limits"),
     Param("ankle_encoder_counts", 40_000, "1/rev", "ankle encoder pulses per link revolution (seed §III-B)", 16, 10**9),
     Param("knee_encoder_counts", 108_000, "1/rev", "knee encoder pulses per link revolution (seed §III-B)", 16, 10**9),
+    Param("safety_margin_deg", 5.0, "deg", "stop the run when a joint passes its range by this much "
+          "(the hard stop gave way; estimate of a limit-switch margin)", 0.0, 180.0),
     Param("encoder_velocity_cutoff_hz", 100.0, "Hz",
           "low-pass on the encoder difference velocity (estimate; the seed does not say)", 0.1, 1e5),
 )
@@ -97,14 +99,14 @@ def constants(p: Mapping[str, Any]) -> dict[str, float]:
 def edit_spec(spec: mujoco.MjSpec, p: Mapping[str, Any]) -> None:
     """Apply lengths, inertias and friction to the spec before compiling."""
     c = constants(p)
-    shank, thigh = spec.body("shank"), spec.body("thigh")
+    shank, thigh = spec_element(spec, "body", "shank"), spec_element(spec, "body", "thigh")
     thigh.pos = [0.0, 0.0, p["shank_length"]]
     shank.ipos = [0.0, 0.0, c["l_sp"]]
-    spec.geom("shank_link").fromto = [0, 0, 0, 0, 0, p["shank_length"]]
+    spec_element(spec, "geom", "shank_link").fromto = [0, 0, 0, 0, 0, p["shank_length"]]
     thigh.ipos = [0.0, 0.0, c["l_tp"]]
-    spec.geom("thigh_link").fromto = [0, 0, 0, 0, 0, p["thigh_length"]]
-    spec.site("hip_site").pos = [0.0, 0.0, p["thigh_length"]]
-    ankle, knee = spec.joint("ankle"), spec.joint("knee")
+    spec_element(spec, "geom", "thigh_link").fromto = [0, 0, 0, 0, 0, p["thigh_length"]]
+    spec_element(spec, "site", "hip_site").pos = [0.0, 0.0, p["thigh_length"]]
+    ankle, knee = spec_element(spec, "joint", "ankle"), spec_element(spec, "joint", "knee")
     ankle.armature = _ankle_armature(p)
     knee.armature = p["knee_rotor_inertia"]
     ankle.frictionloss, knee.frictionloss = c["ankle_coulomb"], c["knee_coulomb"]
@@ -142,6 +144,7 @@ RIG = RigDefinition(
     constants=constants,
     control_period=0.001,
     bench_experiment="int2bot-squat",
+    joint_range_margin=lambda p: math.radians(p["safety_margin_deg"]),
 )
 
 

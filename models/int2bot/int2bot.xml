@@ -41,7 +41,7 @@
         <!-- Thigh: mass, COM distance and inertia about the COM from Table III; the knee rotor
              inertia I_rt is joint armature. -->
         <body name="thigh" pos="0 0 0.6">
-          <joint name="knee" axis="0 -1 0" range="0 2.4086" armature="0.0305" damping="0.00015279" frictionloss="0.0016"/>
+          <joint name="knee" axis="0 -1 0" range="-0.0349 2.4086" armature="0.0305" damping="0.00015279" frictionloss="0.0016"/>
           <inertial pos="0 0 0.3411" mass="0.2054" diaginertia="0.0062 0.0062 0.0004"/>
           <geom name="knee_housing" class="hardware" type="cylinder" size="0.045 0.05" euler="1.5707963 0 0"/>
           <geom name="thigh_link" class="link" fromto="0 0 0 0 0 0.6"/>
