@@ -8,6 +8,7 @@ from leg_testbench.errors import BadInput
 
 _MODULES = {
     "int2bot-squat": "experiments.int2bot_squat",
+    "int2bot-mirror": "experiments.int2bot_mirror",
 }
 
 
