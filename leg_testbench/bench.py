@@ -26,13 +26,14 @@ def _best(fn, repeats: int) -> float:
     return min(fn() for _ in range(repeats))
 
 
-def bench_rig(rig_name: str, duration: float = 4.0, repeats: int = 3) -> dict[str, float]:
+def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) -> dict[str, float]:
     from experiments import get_experiment
     from experiments.rigs import get_rig
 
     definition = get_rig(rig_name)
     experiment = get_experiment(definition.bench_experiment)
     prepared = prepare(experiment, {}, seed=0)
+    duration = experiment.duration if duration is None else duration
     model = prepared.rig.model
     steps = int(round(duration / model.opt.timestep))
 

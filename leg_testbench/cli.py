@@ -102,6 +102,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     names = [args.rig] if args.rig else list(rig_names())
     for name in names:
         get_rig(name)  # unknown rig -> bad input before any timing
+    if args.duration is not None and not args.duration > 0:
+        raise BadInput(f"--duration must be > 0, got {args.duration}")
     results = {name: bench_rig(name, duration=args.duration) for name in names}
     if args.json:
         print(json.dumps(results, indent=2))
@@ -148,7 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="overhead ratios of controller and recording vs bare physics")
     p.add_argument("--rig")
     p.add_argument("--json", action="store_true")
-    p.add_argument("--duration", type=float, default=4.0, help="simulated seconds per timing")
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated seconds per timing (default: the bench experiment's own duration)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("view", help="open the Rerun viewer on a recording")
