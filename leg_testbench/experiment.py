@@ -32,6 +32,7 @@ class Setup:
     devices: Sequence = ()
     initial_qpos: Mapping[str, float] = field(default_factory=dict)
     safety: SafetyCheck | None = None
+    probes: Sequence = ()  # experiment-side measurements to trace and record (see sim.Probe)
 
 
 class Experiment:
@@ -95,19 +96,25 @@ class Prepared:
     def runner(self, recorder=None, progress=None) -> Runner:
         margin = self.rig.definition.joint_range_margin
         rig_safety = joint_range_check(self.rig.model, margin(self.rig.params)) if margin else None
-        return Runner(self.rig, self.setup.controller, sensors=self.sensors, devices=self.setup.devices,
-                      recorder=recorder, safety=combine_checks(rig_safety, self.setup.safety), progress=progress)
+        return Runner(self.rig, self.setup.controller, sensors=self.sensors,
+                      devices=self.rig.devices + tuple(self.setup.devices),
+                      recorder=recorder, safety=combine_checks(rig_safety, self.setup.safety), progress=progress,
+                      probes=self.setup.probes)
 
     def config(self) -> dict[str, Any]:
         return {**self.rig.params, **self.params}
 
 
-def prepare(experiment: Experiment, overrides: Mapping[str, Any] | None = None, seed: int = 0) -> Prepared:
+def prepare(experiment: Experiment, overrides: Mapping[str, Any] | None = None, seed: int = 0,
+            duration: float | None = None) -> Prepared:
+    """Resolve overrides, build the rig and the experiment's setup. The experiment's parameters
+    ``p`` also carry ``duration_s``, the run's length, for protocols that precompute tables."""
     from experiments.rigs import get_rig  # rig registry lives with the experiments
 
     rig_def = get_rig(experiment.rig)
     exp_over, rig_over = split_overrides(experiment, rig_def, overrides or {})
     params = resolve_params(experiment.params + (SCENE_PARAM,), exp_over, what=f"{experiment.name} experiment")
+    params["duration_s"] = float(experiment.duration if duration is None else duration)
     rig = Rig(rig_def, rig_over, scene=params["scene"] or None)
     setup = experiment.setup(rig, params, seed)
     period = float(setup.controller.period)
@@ -135,8 +142,8 @@ def run_experiment(experiment: Experiment, *, out_dir: Path, overrides: Mapping[
 
     if duration is not None and not duration > 0:
         raise BadInput(f"--duration must be > 0, got {duration}")
-    prepared = prepare(experiment, overrides, seed)
-    duration = experiment.duration if duration is None else float(duration)
+    prepared = prepare(experiment, overrides, seed, duration)
+    duration = prepared.params["duration_s"]
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     recorder = Recorder(out_dir, rerun=rerun, mcap=mcap, name=f"leg_testbench-{experiment.name}") if (rerun or mcap) else None
@@ -150,7 +157,7 @@ def run_experiment(experiment: Experiment, *, out_dir: Path, overrides: Mapping[
     baseline = None
     baseline_overrides = experiment.baseline(prepared.params)
     if baseline_overrides is not None and result.status == "ok":
-        comparison = prepare(experiment, {**(overrides or {}), **baseline_overrides}, seed)
+        comparison = prepare(experiment, {**(overrides or {}), **baseline_overrides}, seed, duration)
         baseline = comparison.runner().run(duration, comparison.setup.initial_qpos)
     metrics = experiment.metrics(result, prepared.rig, prepared.params, baseline) if result.trace.t.size else {}
     metrics = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in metrics.items()}
@@ -164,7 +171,7 @@ def run_experiment(experiment: Experiment, *, out_dir: Path, overrides: Mapping[
         "wall_time_s": result.wall_time,
         "realtime_factor": result.realtime_factor,
         "metrics": metrics,
-        "config": {"duration_s": duration, **prepared.config()},
+        "config": prepared.config(),
         "versions": versions(),
     }
     if result.message:

@@ -105,6 +105,9 @@ class RigDefinition:
     edit_spec: SpecEdit | None = None  # applies all parameter values to the spec before compiling
     sensors: Callable[[Mapping[str, Any]], tuple] | tuple = ()  # leg_testbench.sensing sensor specs
     drives: Callable[[Mapping[str, Any]], tuple] | tuple = ()  # leg_testbench.actuators drive specs
+    # Device physics that belongs to the rig itself (a treadmill, a hydraulic damper): params ->
+    # fresh device objects following the runner's device protocol (reset/control/post_step).
+    devices: Callable[[Mapping[str, Any]], tuple] | None = None
     constants: Callable[[Mapping[str, Any]], Mapping[str, float]] | None = None  # figures told to controllers
     control_period: float = 0.001
     bench_experiment: str = ""  # the experiment `leg-testbench bench` times on this rig
@@ -158,6 +161,7 @@ class Rig:
         drives, sensors = definition.drives, definition.sensors
         self.drives = tuple(drives(self.params) if callable(drives) else drives)
         self.sensor_specs = tuple(sensors(self.params) if callable(sensors) else sensors)
+        self.devices = tuple(definition.devices(self.params)) if definition.devices else ()
 
     @property
     def name(self) -> str:

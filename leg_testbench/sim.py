@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
+from typing import Protocol
 from dataclasses import dataclass, field
 
 import mujoco
@@ -67,6 +68,15 @@ class RunResult:
 SafetyCheck = Callable[[mujoco.MjData], str | None]  # returns a reason to stop, or None
 
 
+class Probe(Protocol):
+    """An experiment-side measurement, read at every control tick into the trace and recordings
+    (``probes/<name>``), but not shown to the controller: ground truth, a simulated human, GRF."""
+
+    names: tuple[str, ...]
+
+    def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None: ...
+
+
 def joint_range_check(model: mujoco.MjModel, margin: float) -> SafetyCheck | None:
     """Stop when a limited hinge/slide joint is beyond its range by more than ``margin`` [rad or m]:
     the soft limit gave way, as a limit switch would report on hardware."""
@@ -109,8 +119,9 @@ class Runner:
 
     def __init__(self, rig: Rig, controller: Controller, *, sensors: SensorSuite,
                  devices: Sequence = (), recorder=None, safety: SafetyCheck | None = None,
-                 progress: Callable[[float], None] | None = None):
+                 progress: Callable[[float], None] | None = None, probes: Sequence[Probe] = ()):
         self.rig, self.controller, self.sensors = rig, controller, sensors
+        self.probes = tuple(probes)
         self.devices = tuple(devices)
         self.recorder = recorder
         self.safety = safety
@@ -168,7 +179,9 @@ class Runner:
         signals = self.controller.signals()
         for j, key in enumerate(self._signal_keys, self._off_sig):
             row[j] = signals[key]
-        row[self._off_true:] = data.qpos[self._joint_qpos]
+        row[self._off_true:self._off_probe] = data.qpos[self._joint_qpos]
+        for probe, (start, stop) in self._probe_slices:
+            probe.read(t, data, row[start:stop])
         self._last = row
         if self._n + 1 < len(self._rows):
             self._n += 1
@@ -186,10 +199,16 @@ class Runner:
         names = (("time",) + tuple(f"sensors/{n}" for n in self.sensors.names)
                  + tuple(f"commands/{n}" for n in self.command_names)
                  + tuple(f"controller/{k}" for k in signal_keys)
-                 + tuple(f"true/{j}" for j in self._joint_names))
+                 + tuple(f"true/{j}" for j in self._joint_names)
+                 + tuple(f"probes/{n}" for probe in self.probes for n in probe.names))
         self._off_cmd = 1 + len(self.sensors.names)
         self._off_sig = self._off_cmd + len(self.command_names)
         self._off_true = self._off_sig + len(signal_keys)
+        self._off_probe = self._off_true + len(self._joint_names)
+        self._probe_slices, start = [], self._off_probe
+        for probe in self.probes:
+            self._probe_slices.append((probe, (start, start + len(probe.names))))
+            start += len(probe.names)
         n_ticks = int(math.floor(duration / self._period + 1e-9)) + 2
         self._rows = np.zeros((n_ticks, len(names)))
         self._n = 0

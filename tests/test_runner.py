@@ -133,3 +133,21 @@ def test_device_actuators_are_not_controller_commands():
     assert result.status == "ok"
     assert controller.actuators == []
     assert treadmill.belt_speed(rig.data, "belt") == pytest.approx(1.2, rel=1e-3)
+
+
+def test_probes_are_traced_at_each_tick_but_not_shown_to_the_controller():
+    class TimeAndKnee:
+        names = ("time_copy", "knee_qpos")
+
+        def read(self, t, data, out):
+            out[0] = t
+            out[1] = data.qpos[1]
+
+    controller = Recording(torque=2.0, alternate=False)
+    p = prepare(get_experiment("int2bot-squat"), {"drive_limits": False}, seed=0)
+    runner = Runner(p.rig, controller, sensors=type(p.sensors)(p.rig.model, p.rig.sensor_specs, controller.period),
+                    probes=[TimeAndKnee()])
+    trace = runner.run(0.1).trace
+    np.testing.assert_array_equal(trace["probes/time_copy"], trace.t)
+    np.testing.assert_array_equal(trace["probes/knee_qpos"], trace["true/knee"])
+    assert all(not s.name.startswith("probes") for s in controller.io.sensors)
