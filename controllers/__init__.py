@@ -1,9 +1,17 @@
-"""Control laws, one module per law. Pure: no file I/O, no plotting, no MuJoCo data access."""
+"""Control laws, one module per law. Pure: no file I/O, no plotting, no MuJoCo data access.
 
-# name -> (module, one-line description); `leg-testbench list` shows these.
-CONTROLLERS = {
-    "computed_torque": ("controllers.computed_torque", "computed-torque control with PD feedback (seed 003 eq. 2)"),
-    "friction_compensation": ("controllers.friction_compensation",
-                              "fuzzy-membership Coulomb/viscous friction compensation (seed 003 Fig. 4)"),
-    "int2bot_model": ("controllers.int2bot_model", "Int²Bot analytic dynamics M, C, G (seed 003 eq. 1, Table II)"),
-}
+`leg-testbench list` shows each module here with the first line of its docstring.
+"""
+
+from __future__ import annotations
+
+import pkgutil
+from importlib import import_module
+
+
+def controller_descriptions() -> dict[str, str]:
+    out = {}
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda i: i.name):
+        doc = (import_module(f"{__name__}.{info.name}").__doc__ or "").strip()
+        out[info.name] = doc.splitlines()[0] if doc else ""
+    return out

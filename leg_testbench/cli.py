@@ -46,7 +46,7 @@ def _load_params(path: str) -> dict[str, Any]:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from controllers import CONTROLLERS
+    from controllers import controller_descriptions
     from experiments import experiment_names, get_experiment
     from experiments.rigs import get_rig, rig_names
 
@@ -54,7 +54,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     exps = {name: get_experiment(name) for name in experiment_names()}
     listing = {
         "rigs": [{"id": n, "description": d} for n, d in rigs.items()],
-        "controllers": [{"id": n, "description": d} for n, (_, d) in CONTROLLERS.items()],
+        "controllers": [{"id": n, "description": d} for n, d in controller_descriptions().items()],
         "experiments": [{"id": n, "rig": e.rig, "controller": e.controller, "description": e.description}
                         for n, e in exps.items()],
     }
