@@ -97,3 +97,45 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) ->
         "controller_us_per_tick": controller_s / ticks * us,
         "physics_steps_per_tick": float(np.round(prepared.setup.controller.period / model.opt.timestep)),
     }
+
+
+def bench_optimizer(experiment: str = "int2bot-squat", duration: float = 2.0, evaluations: int = 16,
+                    workers: int = 2) -> dict[str, float]:
+    """Evaluations per second of a short rig evaluation: 1 worker, ``workers`` local processes, and
+    (when Ray is installed) ``workers`` Ray tasks on a local Ray; each pool is warmed up first."""
+    from experiments import get_experiment
+
+    from .optimize.backends import EvaluationSpec, make_backend
+
+    exp = get_experiment(experiment)
+    spec = EvaluationSpec(exp.name, {}, exp.cost_metric, 0, duration)
+    rng = np.random.default_rng(0)
+    names = list(exp.tunable)
+    low = np.array([exp.tunable[n][0] for n in names])
+    high = np.array([exp.tunable[n][1] for n in names])
+
+    def tasks(n: int):
+        return [(i, dict(zip(names, low + rng.random(len(names)) * (high - low)))) for i in range(n)]
+
+    def rate(kind: str, n_workers: int) -> float:
+        backend = make_backend(kind, spec, n_workers)
+        try:
+            list(backend.run(tasks(n_workers)))  # warm-up: start workers, import, compile the rig
+            t0 = time.perf_counter()
+            list(backend.run(tasks(evaluations)))
+            return evaluations / (time.perf_counter() - t0)
+        finally:
+            backend.close()
+
+    one = rate("local", 1)
+    many = rate("local", workers)
+    out = {"evals_per_s_1_worker": one, f"evals_per_s_{workers}_workers": many,
+           "parallel_efficiency": many / (workers * one), "evaluation_sim_s": duration}
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        return out
+    ray_rate = rate("ray", workers)
+    out[f"ray_evals_per_s_{workers}_workers"] = ray_rate
+    out["ray_vs_local"] = ray_rate / many
+    return out

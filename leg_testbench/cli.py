@@ -94,11 +94,43 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_optimize(args: argparse.Namespace) -> int:
+    from .optimize.campaign import Campaign
+
+    if args.resume:
+        campaign = Campaign.resume(Path(args.resume))
+    else:
+        from experiments import get_experiment
+
+        from .experiment import default_out_dir
+        from .optimize.campaign import campaign_config
+
+        experiment = get_experiment(args.experiment)
+        config = campaign_config(experiment, optimizer=args.optimizer, population=args.population,
+                                 generations=args.generations, seed=args.seed, fixed=_parse_sets(args.set),
+                                 duration=args.duration, timeout=args.timeout)
+        out_dir = Path(args.out) if args.out else default_out_dir(f"optimize-{experiment.name}")
+        campaign = Campaign.create(out_dir, config)
+    best = campaign.run(workers=args.workers, backend=args.backend, address=args.address,
+                        progress=not args.quiet and sys.stderr.isatty())
+    if not args.quiet:
+        print(f"best {best['cost_metric']} = {best['cost']:.6g} after {best['generation']} generations -> "
+              f"{campaign.out_dir / 'best.json'}")
+        for key, value in best["params"].items():
+            print(f"  {key} = {value:.6g}")
+    return EXIT_OK
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from experiments.rigs import get_rig, rig_names
 
-    from .bench import bench_rig
+    from .bench import bench_optimizer, bench_rig
 
+    if args.optimizer:
+        figures = bench_optimizer(duration=args.duration or 2.0)
+        print(json.dumps({"optimizer": figures}, indent=2) if args.json
+              else "\n".join(["optimizer:"] + [f"  {k:<28} {v:10.3f}" for k, v in figures.items()]))
+        return EXIT_OK
     names = [args.rig] if args.rig else list(rig_names())
     for name in names:
         get_rig(name)  # unknown rig -> bad input before any timing
@@ -147,8 +179,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_run)
 
+    p = sub.add_parser("optimize", help="optimise an experiment's tunable parameters")
+    p.add_argument("experiment", nargs="?", help="experiment (not needed with --resume)")
+    p.add_argument("--optimizer", choices=("pso", "bbo", "cmaes"), default="pso")
+    p.add_argument("--population", type=int, default=None, help="candidates per generation (default: the optimiser's)")
+    p.add_argument("--generations", type=int, default=20)
+    p.add_argument("--workers", type=int, default=1, help="parallel evaluations (local processes or Ray tasks)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local")
+    p.add_argument("--address", help="Ray cluster address (default: start a local Ray)")
+    p.add_argument("--resume", metavar="DIR", help="continue the campaign in DIR")
+    p.add_argument("--out", help="campaign directory (default runs/optimize-<experiment>-<timestamp>)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="fixed parameter for every evaluation")
+    p.add_argument("--duration", type=float, help="simulated seconds per evaluation (default: the experiment's)")
+    p.add_argument("--timeout", type=float, help="wall-clock seconds per evaluation before it counts as failed")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_optimize)
+
     p = sub.add_parser("bench", help="overhead ratios of controller and recording vs bare physics")
     p.add_argument("--rig")
+    p.add_argument("--optimizer", action="store_true", help="evaluations/s with 1 and 2 workers (and Ray)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds per timing (default: the bench experiment's own duration)")

@@ -106,16 +106,24 @@ class Prepared:
 
 
 def prepare(experiment: Experiment, overrides: Mapping[str, Any] | None = None, seed: int = 0,
-            duration: float | None = None) -> Prepared:
+            duration: float | None = None, rig_cache: dict | None = None) -> Prepared:
     """Resolve overrides, build the rig and the experiment's setup. The experiment's parameters
-    ``p`` also carry ``duration_s``, the run's length, for protocols that precompute tables."""
+    ``p`` also carry ``duration_s``, the run's length, for protocols that precompute tables.
+
+    ``rig_cache`` (a dict kept by the caller) reuses a compiled rig when the rig's own overrides
+    are unchanged, so an optimiser's worker compiles its model once for many candidates."""
     from experiments.rigs import get_rig  # rig registry lives with the experiments
 
     rig_def = get_rig(experiment.rig)
     exp_over, rig_over = split_overrides(experiment, rig_def, overrides or {})
     params = resolve_params(experiment.params + (SCENE_PARAM,), exp_over, what=f"{experiment.name} experiment")
     params["duration_s"] = float(experiment.duration if duration is None else duration)
-    rig = Rig(rig_def, rig_over, scene=params["scene"] or None)
+    key = (rig_def.name, params["scene"], tuple(sorted((k, str(v)) for k, v in rig_over.items())))
+    rig = rig_cache.get(key) if rig_cache is not None else None
+    if rig is None:
+        rig = Rig(rig_def, rig_over, scene=params["scene"] or None)
+        if rig_cache is not None:
+            rig_cache[key] = rig
     setup = experiment.setup(rig, params, seed)
     period = float(setup.controller.period)
     sensors = SensorSuite(rig.model, rig.sensor_specs, period, seed=seed)

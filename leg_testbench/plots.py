@@ -45,3 +45,31 @@ def tracking_plot(t: np.ndarray, angles: Mapping[str, tuple[np.ndarray, np.ndarr
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def convergence_plot(history: list[dict], path: Path, *, title: str = "") -> Path:
+    """Population costs (dots) and best so far (line) per generation, log scale when positive."""
+    from .optimize.base import FAILED_COST
+
+    plt, fig, axes = _figure(1, 1, (7.0, 4.2))
+    ax = axes[0, 0]
+    for line in history:
+        costs = np.array(line["costs"], dtype=float)
+        ok = costs < FAILED_COST
+        ax.plot(np.full(ok.sum(), line["generation"]), costs[ok], ".", color="0.65", ms=4)
+        if (~ok).any():
+            ax.plot([line["generation"]], [np.nan], "x", color="tab:red")
+    gens = [line["generation"] for line in history]
+    best = [line["best_cost"] for line in history]
+    ax.plot(gens, best, "-o", color="tab:blue", ms=4, label="best so far")
+    positive = [c for line in history for c in line["costs"] if 0 < c < FAILED_COST]
+    if positive and min(positive) > 0 and all(b > 0 for b in best):
+        ax.set_yscale("log")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("cost")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

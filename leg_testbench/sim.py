@@ -187,7 +187,9 @@ class Runner:
             self._n += 1
 
     # -- the loop --------------------------------------------------------------------------------
-    def run(self, duration: float, initial_qpos: Mapping[str, float] | None = None) -> RunResult:
+    def run(self, duration: float, initial_qpos: Mapping[str, float] | None = None,
+            wall_timeout: float | None = None) -> RunResult:
+        """Simulate ``duration`` seconds; ``wall_timeout`` [s] stops the run with status "timeout"."""
         model, data = self.rig.model, self.rig.data
         self.rig.reset(initial_qpos)
         for device in self.devices:
@@ -224,6 +226,7 @@ class Runner:
         warnings0 = int(self._warnings[_BAD_STATE_IDX].sum())
         previous = mujoco.get_mjcb_control()
         wall0 = time.perf_counter()
+        deadline = wall0 + wall_timeout if wall_timeout is not None else None
         # Divergence and safety are checked every ~5 ms of simulated time (at least every step).
         check_every = max(1, int(round(0.005 / model.opt.timestep)))
         progress_every = max(1, steps_total // 100)
@@ -241,6 +244,9 @@ class Runner:
                     reason = self._check(data, warnings0)
                     if reason is not None:
                         raise reason
+                    if deadline is not None and time.perf_counter() > deadline:
+                        raise SimulationFailed("timeout", f"wall-clock limit of {wall_timeout} s reached "
+                                                          f"at t={data.time:.4f} s")
                 if self.progress is not None and steps % progress_every == 0:
                     self.progress(data.time)
         except SimulationFailed as failure:

@@ -1,0 +1,179 @@
+"""Where evaluations run: in this process, in a local process pool, or as Ray tasks.
+
+A task is (index, candidate parameters); every backend returns :class:`Evaluation` records as
+they complete. Workers keep a cache of compiled rigs (``prepare(..., rig_cache=...)``), so each
+builds its MuJoCo model once and reuses it for every candidate that leaves the rig unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import time
+import traceback
+from collections.abc import Iterator, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import BadInput
+from .base import FAILED_COST
+
+
+@dataclass(frozen=True)
+class EvaluationSpec:
+    """What every evaluation of a campaign shares."""
+
+    experiment: str
+    fixed: Mapping[str, Any]  # --set overrides that are not optimised
+    cost_metric: str
+    seed: int = 0
+    duration: float | None = None
+    timeout: float | None = None  # wall-clock seconds per evaluation
+
+
+@dataclass
+class Evaluation:
+    index: int
+    params: dict[str, float]
+    cost: float
+    status: str  # "ok", or why it failed: the run's status, "nan_cost", "error"
+    message: str = ""
+    wall_s: float = 0.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {"index": self.index, "params": self.params, "cost": self.cost, "status": self.status,
+                "message": self.message, "wall_s": self.wall_s}
+
+
+_RIG_CACHE: dict = {}
+
+
+def evaluate(spec: EvaluationSpec, index: int, params: Mapping[str, float]) -> Evaluation:
+    """Run one candidate; any failure becomes FAILED_COST with the reason, never an exception."""
+    from experiments import get_experiment
+
+    from ..experiment import prepare
+
+    t0 = time.perf_counter()
+    params = {k: float(v) for k, v in params.items()}
+    try:
+        experiment = get_experiment(spec.experiment)
+        prepared = prepare(experiment, {**spec.fixed, **params}, spec.seed, spec.duration, rig_cache=_RIG_CACHE)
+        result = prepared.runner().run(prepared.params["duration_s"], prepared.setup.initial_qpos,
+                                       wall_timeout=spec.timeout)
+        if result.status != "ok":
+            return Evaluation(index, params, FAILED_COST, result.status, result.message, time.perf_counter() - t0)
+        baseline = None
+        overrides = experiment.baseline(prepared.params)
+        if overrides is not None and _needs_baseline(spec.cost_metric):
+            other = prepare(experiment, {**spec.fixed, **params, **overrides}, spec.seed, spec.duration,
+                            rig_cache=_RIG_CACHE)
+            baseline = other.runner().run(other.params["duration_s"], other.setup.initial_qpos,
+                                          wall_timeout=spec.timeout)
+        metrics = experiment.metrics(result, prepared.rig, prepared.params, baseline)
+        cost = float(metrics[spec.cost_metric])
+        if not math.isfinite(cost):
+            return Evaluation(index, params, FAILED_COST, "nan_cost", f"{spec.cost_metric} = {cost}",
+                              time.perf_counter() - t0)
+        return Evaluation(index, params, cost, "ok", "", time.perf_counter() - t0)
+    except Exception as exc:  # a crashing evaluation must not end the campaign
+        last = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        return Evaluation(index, params, FAILED_COST, "error", last, time.perf_counter() - t0)
+
+
+def _needs_baseline(metric: str) -> bool:
+    # Baseline runs double an evaluation's cost; only metrics defined against them need one.
+    return "reduction" in metric or "without" in metric
+
+
+class SerialBackend:
+    """Evaluations one after another in this process (``--workers 1``)."""
+
+    workers = 1
+
+    def __init__(self, spec: EvaluationSpec):
+        self.spec = spec
+
+    def run(self, tasks: Sequence[tuple[int, Mapping[str, float]]]) -> Iterator[Evaluation]:
+        for index, params in tasks:
+            yield evaluate(self.spec, index, params)
+
+    def close(self) -> None:
+        pass
+
+
+class LocalBackend:
+    """A process pool over this machine's cores; each worker keeps its compiled rigs."""
+
+    def __init__(self, spec: EvaluationSpec, workers: int):
+        self.spec, self.workers = spec, int(workers)
+        # fork: workers start in milliseconds and inherit the imported modules.
+        context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+        self.pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+
+    def run(self, tasks: Sequence[tuple[int, Mapping[str, float]]]) -> Iterator[Evaluation]:
+        pending = {self.pool.submit(evaluate, self.spec, index, params) for index, params in tasks}
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield future.result()
+
+    def close(self) -> None:
+        self.pool.shutdown(cancel_futures=True)
+
+
+class RayBackend:
+    """The same evaluations as Ray tasks on a Ray cluster (``address``) or a local Ray."""
+
+    def __init__(self, spec: EvaluationSpec, workers: int, address: str | None = None):
+        try:
+            import ray
+        except ImportError:
+            raise BadInput("--backend ray needs Ray: pip install \"leg-testbench[ray]\" "
+                           "(or pip install \".[ray]\" in a checkout)") from None
+        self.ray, self.spec, self.workers = ray, spec, int(workers)
+        self._started = False
+        if not ray.is_initialized():
+            kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
+                                      "logging_level": "ERROR", "configure_logging": True}
+            if address:
+                kwargs["address"] = address
+            else:
+                kwargs["num_cpus"] = self.workers
+            # Workers import the project from where the driver runs.
+            kwargs["runtime_env"] = {"env_vars": {"PYTHONPATH": os.pathsep.join(_project_paths())}}
+            ray.init(**kwargs)
+            self._started = True
+        self._task = ray.remote(num_cpus=1)(evaluate)
+
+    def run(self, tasks: Sequence[tuple[int, Mapping[str, float]]]) -> Iterator[Evaluation]:
+        spec_ref = self.ray.put(self.spec)
+        pending = [self._task.remote(spec_ref, index, params) for index, params in tasks]
+        while pending:
+            done, pending = self.ray.wait(pending, num_returns=1)
+            for ref in done:
+                yield self.ray.get(ref)
+
+    def close(self) -> None:
+        if self._started:
+            self.ray.shutdown()
+
+
+def _project_paths() -> list[str]:
+    import experiments
+    import leg_testbench
+
+    paths = {os.path.dirname(os.path.dirname(os.path.abspath(m.__file__))) for m in (leg_testbench, experiments)}
+    return sorted(paths)
+
+
+def make_backend(kind: str, spec: EvaluationSpec, workers: int, address: str | None = None):
+    if workers < 1:
+        raise BadInput(f"--workers must be at least 1, got {workers}")
+    if kind == "local":
+        return SerialBackend(spec) if workers == 1 else LocalBackend(spec, workers)
+    if kind == "ray":
+        return RayBackend(spec, workers, address)
+    raise BadInput(f"unknown backend {kind!r}; backends: local, ray")

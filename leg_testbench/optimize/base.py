@@ -1,0 +1,67 @@
+"""The ask/tell interface shared by all optimisers."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from ..errors import BadInput
+from .space import ParameterSpace
+
+# The cost a failed evaluation (exception, NaN, divergence, timeout) gets: worse than any real cost,
+# finite so that every optimiser (CMA-ES included) can rank it.
+FAILED_COST = 1e30
+
+
+class Optimizer(ABC):
+    """Minimises a cost over a :class:`ParameterSpace`.
+
+    ``ask()`` returns a population (n, dim) in physical units; ``tell(x, costs)`` reports their
+    costs. The user's initial candidate ``x0`` is the first row of the first ``ask()``. All
+    randomness comes from one seeded ``numpy.random.Generator``, so a pickled optimiser resumes
+    exactly where it stopped.
+    """
+
+    name = ""
+
+    def __init__(self, space: ParameterSpace, population: int, seed: int = 0, x0: np.ndarray | None = None):
+        if population < 2:
+            raise BadInput(f"--population must be at least 2, got {population}")
+        self.space = space
+        self.population = int(population)
+        self.rng = np.random.default_rng(seed)
+        self.x0 = space.clip(np.asarray(x0, dtype=float)) if x0 is not None else None
+        self.generation = 0
+        self.best_x: np.ndarray | None = None
+        self.best_cost = np.inf
+
+    @abstractmethod
+    def ask(self) -> np.ndarray: ...
+
+    @abstractmethod
+    def tell(self, x: np.ndarray, costs: np.ndarray) -> None: ...
+
+    def _track_best(self, x: np.ndarray, costs: np.ndarray) -> None:
+        i = int(np.argmin(costs))
+        if costs[i] < self.best_cost:
+            self.best_cost, self.best_x = float(costs[i]), np.array(x[i], dtype=float)
+        self.generation += 1
+
+    def _initial_population(self) -> np.ndarray:
+        x = self.space.uniform(self.rng, self.population)
+        if self.x0 is not None:
+            x[0] = self.x0
+        return x
+
+
+def make_optimizer(name: str, space: ParameterSpace, population: int, seed: int = 0,
+                   x0: np.ndarray | None = None, **options) -> Optimizer:
+    from .bbo import BBO
+    from .cmaes import CMAES
+    from .pso import PSO
+
+    kinds = {"pso": PSO, "bbo": BBO, "cmaes": CMAES}
+    if name not in kinds:
+        raise BadInput(f"unknown optimizer {name!r}; optimizers: {', '.join(kinds)}")
+    return kinds[name](space, population, seed=seed, x0=x0, **options)

@@ -1,0 +1,245 @@
+"""Durable optimisation campaigns over an experiment's tunable parameters.
+
+A campaign directory holds:
+- ``campaign.json`` — what is optimised and how (experiment, optimiser, bounds, seed, settings);
+- ``evaluations.jsonl`` — every finished evaluation, appended as it completes (params, cost,
+  status, message): the record of failures too, and what a resume reuses;
+- ``history.jsonl`` — one line per generation (candidates, costs, best so far, timing);
+- ``checkpoint.pkl`` — the optimiser after the last completed generation;
+- ``best.json`` — the best parameters, in the form ``leg-testbench run --params`` takes;
+- ``convergence.png`` — best and population costs per generation.
+
+A killed campaign resumes from the checkpoint; evaluations of the unfinished generation that
+were already written are not run again, so the resumed campaign ends exactly where an
+uninterrupted one would.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import BadInput
+from .backends import EvaluationSpec, make_backend
+from .base import FAILED_COST, Optimizer, make_optimizer
+from .space import ParameterSpace
+
+
+@dataclass
+class CampaignConfig:
+    experiment: str
+    optimizer: str
+    population: int
+    generations: int
+    bounds: dict[str, tuple[float, float]]
+    initial: dict[str, float]
+    cost_metric: str
+    seed: int = 0
+    fixed: dict[str, Any] = field(default_factory=dict)
+    duration: float | None = None
+    timeout: float | None = None
+    options: dict[str, Any] = field(default_factory=dict)  # optimiser options (neighbours, elites, ...)
+
+    def spec(self) -> EvaluationSpec:
+        return EvaluationSpec(self.experiment, self.fixed, self.cost_metric, self.seed, self.duration, self.timeout)
+
+    def space(self) -> ParameterSpace:
+        return ParameterSpace.from_bounds(self.bounds)
+
+
+DEFAULT_POPULATION = {"pso": 50, "bbo": 40, "cmaes": 12}  # seed 002 §4.2; seed 004 Table VII; cma's 4+3 ln n ~ 12
+
+
+def campaign_config(experiment, *, optimizer: str, population: int | None, generations: int, seed: int = 0,
+                    fixed: Mapping[str, Any] | None = None, duration: float | None = None,
+                    timeout: float | None = None, options: Mapping[str, Any] | None = None) -> CampaignConfig:
+    """A campaign over ``experiment.tunable``; the initial candidate is the nominal parameter set
+    (the experiment's and rig's defaults, or a value fixed with --set for a tunable key)."""
+    from experiments.rigs import get_rig
+
+    from ..experiment import SCENE_PARAM, split_overrides
+
+    if not experiment.tunable or not experiment.cost_metric:
+        raise BadInput(f"experiment {experiment.name!r} declares no tunable parameters or cost metric")
+    if generations < 1:
+        raise BadInput(f"--generations must be at least 1, got {generations}")
+    if duration is not None and not duration > 0:
+        raise BadInput(f"--duration must be > 0, got {duration}")
+    if timeout is not None and not timeout > 0:
+        raise BadInput(f"--timeout must be > 0, got {timeout}")
+    fixed = dict(fixed or {})
+    rig_def = get_rig(experiment.rig)
+    split_overrides(experiment, rig_def, fixed)  # unknown keys are bad input now, not in a worker
+    defaults = {p.name: p.default for p in (*rig_def.params, *experiment.params, SCENE_PARAM)}
+    initial = {}
+    for name in experiment.tunable:
+        declared = next(p for p in (*rig_def.params, *experiment.params) if p.name == name)
+        initial[name] = float(declared.coerce(fixed.pop(name)) if name in fixed else defaults[name])
+    return CampaignConfig(experiment=experiment.name, optimizer=optimizer,
+                          population=int(population or DEFAULT_POPULATION.get(optimizer, 20)),
+                          generations=int(generations), bounds={k: tuple(v) for k, v in experiment.tunable.items()},
+                          initial=initial, cost_metric=experiment.cost_metric, seed=seed, fixed=fixed,
+                          duration=duration, timeout=timeout, options=dict(options or {}))
+
+
+def _key(params: Mapping[str, float]) -> str:
+    return json.dumps({k: float(v) for k, v in sorted(params.items())}, sort_keys=True)
+
+
+class Campaign:
+    def __init__(self, out_dir: Path, config: CampaignConfig, optimizer: Optimizer):
+        self.out_dir, self.config, self.optimizer = Path(out_dir), config, optimizer
+        self.space = config.space()
+        self._done: dict[str, float] = {}  # finished evaluations of this campaign: params -> cost
+
+    # -- creation --------------------------------------------------------------------------------
+    @classmethod
+    def create(cls, out_dir: Path, config: CampaignConfig) -> "Campaign":
+        out_dir = Path(out_dir)
+        if (out_dir / "campaign.json").exists():
+            raise BadInput(f"{out_dir} already holds a campaign; use --resume {out_dir} or another --out")
+        out_dir.mkdir(parents=True, exist_ok=True)
+        space = config.space()
+        optimizer = make_optimizer(config.optimizer, space, config.population, seed=config.seed,
+                                   x0=space.from_dict(config.initial), **config.options)
+        (out_dir / "campaign.json").write_text(json.dumps(asdict(config), indent=2) + "\n")
+        return cls(out_dir, config, optimizer)
+
+    @classmethod
+    def resume(cls, out_dir: Path) -> "Campaign":
+        out_dir = Path(out_dir)
+        try:
+            config = CampaignConfig(**json.loads((out_dir / "campaign.json").read_text()))
+        except FileNotFoundError:
+            raise BadInput(f"--resume {out_dir}: no campaign.json there") from None
+        config.bounds = {k: tuple(v) for k, v in config.bounds.items()}
+        checkpoint = out_dir / "checkpoint.pkl"
+        if checkpoint.exists():
+            optimizer = pickle.loads(checkpoint.read_bytes())
+        else:  # killed during the first generation: start the same optimiser again
+            space = config.space()
+            optimizer = make_optimizer(config.optimizer, space, config.population, seed=config.seed,
+                                       x0=space.from_dict(config.initial), **config.options)
+        campaign = cls(out_dir, config, optimizer)
+        for line in _read_jsonl(out_dir / "evaluations.jsonl"):
+            campaign._done[_key(line["params"])] = float(line["cost"])
+        return campaign
+
+    # -- running ---------------------------------------------------------------------------------
+    def run(self, *, workers: int = 1, backend: str = "local", address: str | None = None,
+            progress: bool = False, stop_after: int | None = None,
+            on_evaluation: Callable[[dict], None] | None = None) -> dict[str, Any]:
+        """Run the remaining generations; ``stop_after`` evaluations (for tests) simulates a kill."""
+        runner = make_backend(backend, self.config.spec(), workers, address)
+        bar = _bar(self.config.generations, self.optimizer.generation, self.config.experiment) if progress else None
+        evaluated = 0
+        try:
+            while self.optimizer.generation < self.config.generations:
+                t0 = time.perf_counter()
+                x = self.optimizer.ask()
+                candidates = [self.space.to_dict(row) for row in x]
+                costs = np.full(len(candidates), np.nan)
+                tasks = []
+                for i, params in enumerate(candidates):
+                    previous = self._done.get(_key(params))
+                    if previous is not None:  # finished before a kill, or a re-appearing candidate
+                        costs[i] = previous
+                    else:
+                        tasks.append((i, params))
+                fresh = 0
+                for evaluation in runner.run(tasks):
+                    costs[evaluation.index] = evaluation.cost
+                    record = {"generation": self.optimizer.generation, **evaluation.to_json()}
+                    _append(self.out_dir / "evaluations.jsonl", record)
+                    self._done[_key(evaluation.params)] = evaluation.cost
+                    fresh += 1
+                    evaluated += 1
+                    if on_evaluation is not None:
+                        on_evaluation(record)
+                    if stop_after is not None and evaluated >= stop_after:
+                        raise KeyboardInterrupt("stop_after reached")
+                self.optimizer.tell(x, costs)
+                self._end_generation(candidates, costs, fresh, time.perf_counter() - t0, bar)
+        finally:
+            if bar is not None:
+                bar.close()
+            runner.close()
+        self.plot()
+        return self.best()
+
+    def _end_generation(self, candidates, costs, fresh, wall, bar) -> None:
+        opt = self.optimizer
+        ok = costs < FAILED_COST
+        line = {
+            "generation": opt.generation - 1,
+            "candidates": candidates,
+            "costs": [float(c) for c in costs],
+            "best_cost": float(opt.best_cost),
+            "best_params": self.space.to_dict(opt.best_x),
+            "mean_cost": float(np.mean(costs[ok])) if ok.any() else None,
+            "n_failed": int((~ok).sum()),
+            "n_evaluated": int(fresh),
+            "wall_s": wall,
+            "evals_per_s": fresh / wall if wall > 0 else None,
+        }
+        _append(self.out_dir / "history.jsonl", line)
+        # Checkpoint after the history line, so a resume never repeats a generation's record.
+        tmp = self.out_dir / "checkpoint.pkl.tmp"
+        tmp.write_bytes(pickle.dumps(opt))
+        tmp.replace(self.out_dir / "checkpoint.pkl")
+        self._write_best()
+        if bar is not None:
+            bar.set_postfix(best=f"{opt.best_cost:.4g}", mean=f"{line['mean_cost'] or float('nan'):.4g}",
+                            evals_s=f"{line['evals_per_s'] or 0:.2f}")
+            bar.update(1)
+
+    def _write_best(self) -> None:
+        best = self.best()
+        (self.out_dir / "best.json").write_text(json.dumps(best, indent=2) + "\n")
+
+    def best(self) -> dict[str, Any]:
+        opt = self.optimizer
+        params = self.space.to_dict(opt.best_x) if opt.best_x is not None else {}
+        return {"experiment": self.config.experiment, "cost_metric": self.config.cost_metric,
+                "cost": float(opt.best_cost), "generation": opt.generation, "params": params}
+
+    def plot(self) -> Path | None:
+        history = _read_jsonl(self.out_dir / "history.jsonl")
+        if not history:
+            return None
+        from ..plots import convergence_plot
+
+        return convergence_plot(history, self.out_dir / "convergence.png",
+                                title=f"{self.config.experiment}: {self.config.optimizer}, cost {self.config.cost_metric}")
+
+
+def _append(path: Path, record: Mapping[str, Any]) -> None:
+    with open(path, "a") as f:
+        f.write(json.dumps(record) + "\n")
+        f.flush()
+
+
+def _read_jsonl(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:  # a line cut by a kill
+            break
+    return out
+
+
+def _bar(total: int, start: int, label: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=start, desc=f"optimize {label}", unit="gen", file=sys.stderr, leave=False)
