@@ -103,10 +103,10 @@ class Int2BotSquat(Experiment):
         m["mean_abs_error_after_deg"] = m["mean_abs_error_ankle_deg_after"] + m["mean_abs_error_knee_deg_after"]
         tr = result.trace
         for joint in ("ankle", "knee"):
-            torque = tr[f"commands/{joint}_torque"]
-            speed = tr[f"sensors/{joint}_velocity"]
-            m[f"peak_{joint}_torque_command_nm"] = float(np.max(np.abs(torque)))
-            m[f"peak_{joint}_power_w"] = float(np.max(np.abs(torque * speed)))
+            m[f"peak_{joint}_torque_command_nm"] = float(np.max(np.abs(tr[f"commands/{joint}_torque"])))
+            # delivered (after the drive's limits), from the drive's torque sensor and the encoder
+            delivered = tr[f"sensors/{joint}_motor_torque"] * tr[f"sensors/{joint}_velocity"]
+            m[f"peak_{joint}_power_w"] = float(np.max(np.abs(delivered)))
             m[f"{joint}_drive_saturated_pct"] = 100.0 * result.drive_saturation.get(f"{joint}_torque", 0.0)
         return m
 
