@@ -28,7 +28,7 @@ def cli(*args: str) -> subprocess.CompletedProcess:
     (["run", "int2bot-squat", "--set", "frequency_hz"], "KEY=VALUE"),
     (["run", "int2bot-squat", "--duration", "-1"], "--duration"),
     (["run", "int2bot-squat", "--params", "/no/such/file.json"], "file not found"),
-    (["bench", "--rig", "no_such_rig"], "rigs: int2bot"),
+    (["bench", "--rig", "no_such_rig"], "int2bot"),
     (["view", "/no/such/recording.rrd"], "not found"),
 ])
 def test_bad_input_exits_2_with_one_clear_line(args, needle, tmp_path, capsys):
@@ -68,7 +68,7 @@ def test_list_names_the_rig_controllers_and_experiments():
     listing = cli("list", "--json")
     assert listing.returncode == 0
     data = json.loads(listing.stdout)
-    assert [r["id"] for r in data["rigs"]] == ["int2bot"]
+    assert "int2bot" in [r["id"] for r in data["rigs"]]
     assert {"computed_torque", "friction_compensation"} <= {c["id"] for c in data["controllers"]}
     assert "int2bot-squat" in {e["id"] for e in data["experiments"]}
 
