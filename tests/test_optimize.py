@@ -49,7 +49,7 @@ def test_finds_minimum_of_sphere_and_rosenbrock_in_5d(name, population, generati
 def test_initial_candidate_is_evaluated_first(name):
     x0 = np.array([0.1, -0.2, 0.3, -0.4, 0.5])
     first = make_optimizer(name, SPACE, 8, seed=3, x0=x0).ask()[0]
-    np.testing.assert_allclose(first, x0, atol=1e-12)
+    np.testing.assert_array_equal(first, x0)
 
 
 @pytest.mark.parametrize("name", ["pso", "bbo", "cmaes"])

@@ -48,6 +48,12 @@ class Optimizer(ABC):
             self.best_cost, self.best_x = float(costs[i]), np.array(x[i], dtype=float)
         self.generation += 1
 
+    def _exact_x0(self, x: np.ndarray) -> np.ndarray:
+        """The first generation's first row is the user's x0 itself, not its unit-cube round trip."""
+        if self.generation == 0 and self.x0 is not None:
+            x[0] = self.x0
+        return x
+
     def _initial_population(self) -> np.ndarray:
         x = self.space.uniform(self.rng, self.population)
         if self.x0 is not None:

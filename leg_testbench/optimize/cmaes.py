@@ -40,7 +40,7 @@ class CMAES(Optimizer):
     def ask(self) -> np.ndarray:
         if self._asked is None:
             self._asked = self.es.ask()
-        return self.space.from_unit(np.array(self._asked))
+        return self._exact_x0(self.space.from_unit(np.array(self._asked)))
 
     def tell(self, x: np.ndarray, costs: np.ndarray) -> None:
         costs = np.asarray(costs, dtype=float)

@@ -36,7 +36,7 @@ class PSO(Optimizer):
         self._ring = (np.arange(population)[:, None] + offsets[None, :]) % population
 
     def ask(self) -> np.ndarray:
-        return self.space.from_unit(self.u)
+        return self._exact_x0(self.space.from_unit(self.u))
 
     def tell(self, x: np.ndarray, costs: np.ndarray) -> None:
         costs = np.asarray(costs, dtype=float)
