@@ -95,7 +95,11 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_optimize(args: argparse.Namespace) -> int:
+    from .optimize.backends import require_ray
     from .optimize.campaign import Campaign
+
+    if args.backend == "ray":
+        require_ray()  # before a campaign directory is made
 
     if args.resume:
         campaign = Campaign.resume(Path(args.resume))
@@ -105,6 +109,8 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         from .experiment import default_out_dir
         from .optimize.campaign import campaign_config
 
+        if not args.experiment:
+            raise BadInput("optimize needs an EXPERIMENT (or --resume DIR)")
         experiment = get_experiment(args.experiment)
         config = campaign_config(experiment, optimizer=args.optimizer, population=args.population,
                                  generations=args.generations, seed=args.seed, fixed=_parse_sets(args.set),

@@ -183,3 +183,34 @@ def test_ray_backend_returns_the_local_costs(tmp_path):
     local = Campaign.create(tmp_path / "l", squat_config(generations=1)).run(workers=2)
     remote = Campaign.create(tmp_path / "r", squat_config(generations=1)).run(workers=2, backend="ray")
     assert remote == local
+
+
+def test_cli_optimize_then_run_best(tmp_path, capsys):
+    from leg_testbench.cli import main
+
+    out = tmp_path / "opt"
+    assert main(["optimize", "int2bot-squat", "--optimizer", "pso", "--population", "3", "--generations", "2",
+                 "--duration", "2.5", "--out", str(out), "--quiet"]) == 0
+    best = json.loads((out / "best.json").read_text())
+    run_dir = tmp_path / "run"
+    assert main(["run", "int2bot-squat", "--params", str(out / "best.json"), "--duration", "2.5",
+                 "--no-rerun", "--no-mcap", "--quiet", "--out", str(run_dir)]) == 0
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["metrics"][best["cost_metric"]] == pytest.approx(best["cost"], rel=1e-12)
+    # the same directory again is refused; resuming a finished campaign changes nothing
+    assert main(["optimize", "int2bot-squat", "--out", str(out), "--quiet"]) == 2
+    assert main(["optimize", "--resume", str(out), "--quiet"]) == 0
+    assert json.loads((out / "best.json").read_text()) == best
+
+
+def test_ray_backend_without_ray_is_bad_input(monkeypatch, tmp_path, capsys):
+    import sys
+
+    from leg_testbench.cli import main
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    assert main(["optimize", "int2bot-squat", "--backend", "ray", "--generations", "1", "--population", "2",
+                 "--out", str(tmp_path / "r"), "--quiet"]) == 2
+    assert "pip install" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+    assert main(["optimize", "--quiet"]) == 2

@@ -124,15 +124,21 @@ class LocalBackend:
         self.pool.shutdown(cancel_futures=True)
 
 
+def require_ray():
+    """The ray module, or bad input saying how to install it."""
+    try:
+        import ray
+    except ImportError:
+        raise BadInput("--backend ray needs Ray: pip install \"leg-testbench[ray]\" "
+                       "(or pip install \".[ray]\" in a checkout)") from None
+    return ray
+
+
 class RayBackend:
     """The same evaluations as Ray tasks on a Ray cluster (``address``) or a local Ray."""
 
     def __init__(self, spec: EvaluationSpec, workers: int, address: str | None = None):
-        try:
-            import ray
-        except ImportError:
-            raise BadInput("--backend ray needs Ray: pip install \"leg-testbench[ray]\" "
-                           "(or pip install \".[ray]\" in a checkout)") from None
+        ray = require_ray()
         self.ray, self.spec, self.workers = ray, spec, int(workers)
         self._started = False
         if not ray.is_initialized():
