@@ -51,14 +51,17 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) ->
             mujoco.set_mjcb_control(previous)
 
     def with_controller(record: bool) -> float:
-        p = prepare(experiment, {}, seed=0)
+        """Wall time per physics step actually taken (a rig may stop early: a fall, a safety stop)."""
+        p = prepare(experiment, {}, seed=0, duration=duration)
         with tempfile.TemporaryDirectory() as tmp:
             recorder = Recorder(Path(tmp), rerun=True, mcap=True) if record else None
             t0 = time.perf_counter()
-            p.runner(recorder).run(duration, p.setup.initial_qpos)
-            return time.perf_counter() - t0
+            result = p.runner(recorder).run(duration, p.setup.initial_qpos)
+            status.append(result.status)
+            return (time.perf_counter() - t0) / max(result.steps, 1)
 
-    bare_s = _best(bare, repeats)
+    status: list[str] = []
+    bare_s = _best(bare, repeats) / steps
     control_s = _best(lambda: with_controller(False), repeats)
     record_s = _best(lambda: with_controller(True), repeats)
 
@@ -87,12 +90,13 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) ->
     controller_s = _best(control, repeats)
     us = 1e6
     return {
-        "bare_us_per_step": bare_s / steps * us,
-        "controller_us_per_step": control_s / steps * us,
+        "bare_us_per_step": bare_s * us,
+        "controller_us_per_step": control_s * us,
         "controller_vs_bare": bare_s / control_s,
-        "recording_us_per_step": record_s / steps * us,
+        "recording_us_per_step": record_s * us,
         "recording_vs_none": control_s / record_s,
-        "realtime_factor": duration / record_s,
+        "realtime_factor": model.opt.timestep / record_s,
+        "run_completed": float(all(s == "ok" for s in status)),  # 0: the bench run stopped early
         "sensors_us_per_tick": sensors_s / ticks * us,
         "controller_us_per_tick": controller_s / ticks * us,
         "physics_steps_per_tick": float(np.round(prepared.setup.controller.period / model.opt.timestep)),

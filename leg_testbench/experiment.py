@@ -44,6 +44,9 @@ class Experiment:
     description: str = ""
     duration: float = 10.0  # default [s]
     params: tuple[Param, ...] = ()
+    # Rig parameters this experiment needs set differently from the rig's defaults (a user's
+    # --set still wins), e.g. a walker hung up for a muscle test.
+    rig_defaults: Mapping[str, Any] = {}
     # For the optimiser: parameter name -> (low, high), and the metric to minimise.
     tunable: Mapping[str, tuple[float, float]] = {}
     cost_metric: str | None = None
@@ -115,7 +118,7 @@ def prepare(experiment: Experiment, overrides: Mapping[str, Any] | None = None, 
     from experiments.rigs import get_rig  # rig registry lives with the experiments
 
     rig_def = get_rig(experiment.rig)
-    exp_over, rig_over = split_overrides(experiment, rig_def, overrides or {})
+    exp_over, rig_over = split_overrides(experiment, rig_def, {**experiment.rig_defaults, **(overrides or {})})
     params = resolve_params(experiment.params + (SCENE_PARAM,), exp_over, what=f"{experiment.name} experiment")
     params["duration_s"] = float(experiment.duration if duration is None else duration)
     key = (rig_def.name, params["scene"], tuple(sorted((k, str(v)) for k, v in rig_over.items())))
