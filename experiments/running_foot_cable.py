@@ -1,0 +1,106 @@
+"""``running-foot-cable``: Nussbaum vs PID on the MuJoCo Bowden-cable transmission, routing changed mid-run.
+
+The shank is parked with the foot in the air (so that the transmission, not the ground, is under
+test); the ankle and the MTPJ track the running gait's joint trajectories (experiments/
+running_foot_control.py) through their cables. At ``routing_change_s`` (rig parameter, default 10 s)
+the sheath routing changes (wrap angle 180° -> 450°, cable 1.5 -> 1.8 m, dead band shifted by 1 mm;
+the seed's Δn disturbance). The comparison run with the same seed uses the PID (``law=pid``), whose
+gains were chosen with the same effort as the Nussbaum's: a handful of trials on this experiment
+with the default rig, keeping the first that neither diverged nor saturated the drives (model card).
+
+Metrics (true joint angle minus reference, degrees): RMS error of each joint from ``settle_s`` to the
+change (``before``) and from the change to the end (``after``), for the law run and for the PID.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.rig import Param, Rig
+from leg_testbench.sim import RunResult
+
+from .running_foot_control import CONTROL_PARAMS, RunningFootController, RunningGait
+from .rigs.running_foot import shoe
+
+PARK_Z = 0.25  # ankle height with the foot in the air [m]
+JOINTS = ("ankle", "mtpj")
+
+
+def _rms_deg(t, err, start, stop) -> float:
+    w = (t >= start) & (t < stop)
+    return float(np.degrees(np.sqrt(np.mean(err[w] ** 2)))) if w.any() else math.nan
+
+
+def joint_errors(result: RunResult) -> dict[str, np.ndarray]:
+    tr = result.trace
+    return {j: tr[f"true/{j}"] - tr[f"controller/{j}_reference"] for j in JOINTS}
+
+
+class RunningFootCable(Experiment):
+    name = "running-foot-cable"
+    rig = "running_foot"
+    controller = "nussbaum (vs pid)"
+    description = "Nussbaum vs PID on the Bowden-cable ankle and MTPJ, running-gait joint angles, routing change mid-run"
+    duration = 20.0
+    params = CONTROL_PARAMS + (
+        Param("settle_s", 2.0, "s", "start of the 'before' window (initial adaptation excluded)", 0.0, 1e3),
+        Param("compare_pid", True, "", "also run the PID with the same seed for the comparison metrics"),
+    )
+
+    def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
+        rp = rig.params
+        gait = RunningGait(rp["treadmill_speed_kmh"] / 3.6, shoe(rp)["shoe_thickness_m"], rp["loaded_mass_kg"],
+                           rp["leg_stiffness_n_per_m"])
+        lead = {n: rig.constants[f"{n}_lead_s"] for n in ("shank_x", "shank_z", "shank_pitch")}
+        controller = RunningFootController(gait, p, lead, rig.definition.control_period, drive_shank=False)
+        # parked: shank servos hold their reference pose (ctrl 0 -> q 0); lift the foot by the z servo offset
+        controller._cmd["shank_z"] = PARK_Z
+        return Setup(controller=controller, initial_qpos={"shank_z": PARK_Z})
+
+    def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
+        return {"law": "pid"} if p["compare_pid"] and p["law"] != "pid" else None
+
+    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
+                baseline: RunResult | None = None) -> dict[str, Any]:
+        change = rig.params["routing_change_s"]
+        m: dict[str, Any] = {}
+        runs = {p["law"]: result}
+        if baseline is not None and baseline.status == "ok":
+            runs["pid"] = baseline
+        for law, run in runs.items():
+            t = run.trace.t
+            end = t[-1] + 1e-9
+            for joint, err in joint_errors(run).items():
+                m[f"{joint}_rms_error_before_deg_{law}"] = _rms_deg(t, err, p["settle_s"], change)
+                m[f"{joint}_rms_error_after_deg_{law}"] = _rms_deg(t, err, change, end)
+                m[f"{joint}_max_abs_error_after_deg_{law}"] = float(np.degrees(np.max(np.abs(err[t >= change])))) \
+                    if (t >= change).any() else math.nan
+            for drive in ("ankle_drive", "mtpj_drive"):
+                m[f"{drive}_peak_torque_nm_{law}"] = float(np.max(np.abs(run.trace[f"sensors/{drive}_torque"])))
+        if "pid" in runs and p["law"] != "pid":
+            for joint in JOINTS:
+                for window in ("before", "after"):
+                    a = m[f"{joint}_rms_error_{window}_deg_{p['law']}"]
+                    b = m[f"{joint}_rms_error_{window}_deg_pid"]
+                    m[f"{joint}_error_reduction_{window}_pct"] = 100.0 * (b - a) / b if b > 0 else math.nan
+        return m
+
+    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+        from leg_testbench.plots import tracking_plot
+
+        tr = result.trace
+        angles = {f"{j} [deg]": (np.degrees(tr[f"true/{j}"]), np.degrees(tr[f"controller/{j}_reference"])) for j in JOINTS}
+        drives = {f"{j} drive pulley command [rad]": tr[f"commands/{j}_drive"] for j in JOINTS}
+        path = out_dir / "cable_tracking.png"
+        tracking_plot(tr.t, angles, drives, path, title=f"Running-foot cable transmission, law = {p['law']}",
+                      marker_time=rig.params["routing_change_s"], marker_label="routing change")
+        return [path]
+
+
+EXPERIMENT = RunningFootCable()
