@@ -1,0 +1,88 @@
+"""``muscle-isokinetic``: seed 002 §5.1/5.3 (Fig. 5.2) isokinetic protocol on the seed-002 leg muscle
+set (Rosenbrock VMR form): hip 0°, knee 45° flexion, the ankle moved between 30° plantarflexion and
+10° dorsiflexion by a sawtooth at 1 Hz; plantarflexors (SOL, GAS) fully excited for the first half
+of the run, then the dorsiflexor (TA). Kinematic (see muscle-isometric; ``--set mount=hanging``).
+
+The seed says "sawtooth"; its figure is not in the extracted text. ``sawtooth_width`` is the rising
+fraction of each period (scipy.signal.sawtooth): 1.0 a ramp from 30° PF to 10° DF with an instant
+return, 0.5 (default) the symmetric sawtooth (triangle), i.e. constant ±80°/s as on an isokinetic
+dynamometer, which cannot jump. Metrics: peak PF and DF ankle torques, and each group's torque at
+maximum DF and at maximum PF (the seed: PFs produce more torque at max DF, DFs at max PF).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.signal import sawtooth
+
+from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.muscles import vmr_leg_muscles
+from leg_testbench.rig import Param, Rig
+from leg_testbench.sim import RunResult
+
+from .muscle_isometric import KinematicMuscleControl, muscle_plot
+
+PF_DEG, DF_DEG = 30.0, 10.0
+
+
+class MuscleIsokinetic(Experiment):
+    name = "muscle-isokinetic"
+    rig = "gh2010_walker"
+    controller = "vmr muscles (kinematic)"
+    description = "Seed 002 isokinetic protocol (Fig. 5.2): ankle sawtooth 10° DF–30° PF at 1 Hz, knee 45°"
+    duration = 6.0
+    params = (
+        Param("substeps", 5, "", "Rosenbrock steps per 1 ms control period", 1, 1000),
+        Param("frequency_hz", 1.0, "Hz", "sawtooth frequency", 0.05, 10.0),
+        Param("sawtooth_width", 0.5, "", "rising fraction of the sawtooth (1: ramp, 0.5: triangle)", 0.0, 1.0),
+    )
+
+    def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
+        names = vmr_leg_muscles().names
+        pf, df = [names.index("SOL"), names.index("GAS")], [names.index("TA")]
+        half, f, width = 0.5 * p["duration_s"], p["frequency_hz"], p["sawtooth_width"]
+        mid, amp = math.radians((DF_DEG - PF_DEG) / 2), math.radians((DF_DEG + PF_DEG) / 2)
+
+        def q_fun(t):
+            return np.array([0.0, math.radians(45.0), mid + amp * float(sawtooth(2 * math.pi * f * t, width))])
+
+        def u_fun(t):
+            u = np.zeros(len(names))
+            u[pf if t < half else df] = 1.0
+            return u
+
+        return Setup(controller=KinematicMuscleControl(q_fun, u_fun, rig.definition.control_period, p["substeps"]))
+
+    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
+                baseline: RunResult | None = None) -> dict[str, Any]:
+        tr = result.trace
+        t, tau, q = tr.t, tr["controller/torque_ankle"], np.degrees(tr["controller/q_ankle"])
+        half = 0.5 * p["duration_s"]
+        settled_pf = (t >= 1.0) & (t < half)  # skip the first period (activation rise)
+        settled_df = t >= half + 1.0
+        near_df, near_pf = q > DF_DEG - 2.0, q < -PF_DEG + 2.0
+        m = {}
+        if settled_pf.any():
+            m["pf_peak_ankle_torque_nm"] = float(np.min(tau[settled_pf]))
+            m["pf_torque_at_max_df_nm"] = float(np.mean(tau[settled_pf & near_df]))
+            m["pf_torque_at_max_pf_nm"] = float(np.mean(tau[settled_pf & near_pf]))
+        if settled_df.any():
+            m["df_peak_ankle_torque_nm"] = float(np.max(tau[settled_df]))
+            m["df_torque_at_max_df_nm"] = float(np.mean(tau[settled_df & near_df]))
+            m["df_torque_at_max_pf_nm"] = float(np.mean(tau[settled_df & near_pf]))
+        if len(m) == 6:
+            m["pf_stronger_at_max_df"] = bool(abs(m["pf_torque_at_max_df_nm"]) > abs(m["pf_torque_at_max_pf_nm"]))
+            m["df_stronger_at_max_pf"] = bool(abs(m["df_torque_at_max_pf_nm"]) > abs(m["df_torque_at_max_df_nm"]))
+        return m
+
+    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+        return [muscle_plot(result, out_dir / "forces_torques.png",
+                            "Isokinetic: ankle sawtooth, PF then DF excited (seed 002 Fig. 5.2)", angles=True)]
+
+
+EXPERIMENT = MuscleIsokinetic()

@@ -1,0 +1,25 @@
+<!-- The GH2010 walker on level ground (default) next to the common treadmill (unused by default). -->
+<mujoco model="gh2010_walker scene">
+  <include file="gh2010_walker.xml"/>
+
+  <!-- 0.5 ms physics step: two steps per 1 ms control period; the stiff foot contact needs it. -->
+  <option timestep="0.0005" integrator="implicitfast"/>
+
+  <statistic center="0 0 0.8" extent="2.5"/>
+
+  <visual>
+    <headlight diffuse="0.6 0.6 0.6" ambient="0.3 0.3 0.3" specular="0 0 0"/>
+  </visual>
+
+  <asset>
+    <texture type="2d" name="groundplane" builtin="checker" mark="edge" rgb1="0.2 0.3 0.4" rgb2="0.1 0.2 0.3"
+      markrgb="0.8 0.8 0.8" width="300" height="300"/>
+    <material name="groundplane" texture="groundplane" texuniform="true" texrepeat="5 5" reflectance="0.2"/>
+  </asset>
+
+  <worldbody>
+    <light pos="0 -1 2.5" dir="0 0.3 -1" directional="true"/>
+    <geom name="floor" size="0 0 0.05" type="plane" material="groundplane" contype="1" conaffinity="2"
+          friction="0.8 0.005 0.0001"/>
+  </worldbody>
+</mujoco>
