@@ -4,9 +4,21 @@ The shank is parked with the foot in the air (so that the transmission, not the 
 test); the ankle and the MTPJ track the running gait's joint trajectories (experiments/
 running_foot_control.py) through their cables. At ``routing_change_s`` (rig parameter, default 10 s)
 the sheath routing changes (wrap angle 180° -> 450°, cable 1.5 -> 1.8 m, dead band shifted by 1 mm;
-the seed's Δn disturbance). The comparison run with the same seed uses the PID (``law=pid``), whose
-gains were chosen with the same effort as the Nussbaum's: a handful of trials on this experiment
-with the default rig, keeping the first that neither diverged nor saturated the drives (model card).
+the seed's Δn disturbance). The comparison run with the same seed uses the PID (``law=pid``).
+
+Gain choice (one grid per law, each run 20 s at the rig's defaults, RMS error in deg, before/after).
+PID, 18 runs, kp {0.25, 0.5, 0.75} x ki {5, 10, 20} x kd {0, 0.005}. Best: kp 0.5, ki 20, kd 0,
+ankle 7.84/8.07, MTPJ 4.66/4.64; all 18 completed.
+Nussbaum, 18 runs, m {0.25, 0.5, 0.75} x δ2 {0.01, 0.1, 1} x α {10, 40}, with δ1 1 and ė = -ẏ_r
+(``nb_edot=reference``); then 3 runs of δ1 {0.03, 0.1, 0.3}. Best: m 0.25, δ2 0.01, α 40, δ1 1,
+ankle 5.55/3.95, MTPJ 41.8/28.2; 8 of the 18 diverged. A first grid at the seed's δ2 = 10 diverged
+in all 18 runs: D̂* only grows, and the ever-wider switching term v·D̂* grows until it destabilises
+the lagged loop. The seed's gains cannot work here: the plant has a cable resonance at 22-26 Hz, so
+the loop gain on the error must stay below ~0.8 rad/rad (model card). The law's gain is ≈ m once
+N(ζ) → -1/c, so m = 30 is ~40x too high. The measured ė/α term (``nb_edot=measured``) is a
+derivative gain of 1/α, far above what that resonance allows.
+Result: the Nussbaum law wins at the ankle and loses badly at the MTPJ. There ζ overshoots past
+N = -1/c, |N| keeps growing and the toes sit on their stops.
 
 Metrics (true joint angle minus reference, degrees): RMS error of each joint from ``settle_s`` to the
 change (``before``) and from the change to the end (``after``), for the law run and for the PID.

@@ -120,18 +120,20 @@ def _hermite(s: float, p0: float, p1: float, m0: float, m1: float) -> float:
 
 CONTROL_PARAMS = (
     Param("law", "nussbaum", "", "ankle/MTPJ position law on the cable drives", choices=("nussbaum", "pid")),
-    # Nussbaum: the seed's §4 gains except where the sampled, dynamic plant needs otherwise (model card).
-    Param("nb_m", 30.0, "", "Nussbaum m (seed §4: 30)", 1e-3, 1e4),
-    Param("nb_alpha", 5.0, "1/s", "Nussbaum α (seed: 5)", 1e-3, 1e4),
-    Param("nb_delta1", 100.0, "", "Nussbaum δ1 (seed: 100)", 0.0, 1e6),
-    Param("nb_delta2", 10.0, "", "Nussbaum δ2 (seed: 10)", 0.0, 1e6),
+    # Defaults: the best of equal-size grid searches on running-foot-cable (its module docstring), not the
+    # seed's §4 gains (m = 30, δ1 = 100, δ2 = 10, α = 5), which diverge on this sampled, dynamic plant.
+    Param("nb_m", 0.25, "", "Nussbaum m (seed §4: 30)", 1e-3, 1e4),
+    Param("nb_alpha", 40.0, "1/s", "Nussbaum α (seed: 5)", 1e-3, 1e4),
+    Param("nb_delta1", 1.0, "", "Nussbaum δ1 (seed: 100)", 0.0, 1e6),
+    Param("nb_delta2", 0.01, "", "Nussbaum δ2 (seed: 10)", 0.0, 1e6),
     Param("nb_epsilon", 1.0, "", "Nussbaum ε (seed: 1)", 1e-6, 1e3),
     Param("nb_beta", 0.01, "1/s", "Nussbaum β (seed: 0.01)", 1e-6, 1e3),
     Param("nb_zeta0", 1.0, "", "Nussbaum ζ(0) (seed: 1)", -1e3, 1e3),
-    Param("nb_edot", True, "", "use the ė/α term of eq. (5) with ė from the encoder velocity"),
-    Param("pid_kp", 20.0, "rad/rad", "PID proportional gain (drive angle per joint error)", 0.0, 1e4),
-    Param("pid_ki", 100.0, "rad/(rad s)", "PID integral gain", 0.0, 1e6),
-    Param("pid_kd", 0.2, "rad s/rad", "PID derivative gain", 0.0, 1e3),
+    Param("nb_edot", "reference", "", "ė of eq. (5): measured (encoder velocities), reference (-ẏ_r only) or none",
+          choices=("measured", "reference", "none")),
+    Param("pid_kp", 0.5, "rad/rad", "PID proportional gain (drive angle per joint error)", 0.0, 1e4),
+    Param("pid_ki", 20.0, "rad/(rad s)", "PID integral gain", 0.0, 1e6),
+    Param("pid_kd", 0.0, "rad s/rad", "PID derivative gain", 0.0, 1e3),
 )
 
 
@@ -141,7 +143,7 @@ class _JointLaw:
     def __init__(self, p: Mapping, period: float):
         self.kind = p["law"]
         self.period = period
-        self.use_edot = p["nb_edot"]
+        self.edot_mode = p["nb_edot"]
         if self.kind == "nussbaum":
             self.nb = NussbaumAdaptive(NussbaumGains(m=p["nb_m"], epsilon=p["nb_epsilon"], beta=p["nb_beta"],
                                                      delta1=p["nb_delta1"], delta2=p["nb_delta2"],
@@ -154,7 +156,8 @@ class _JointLaw:
 
     def command(self, t: float, y: float, ydot: float, y_ref: float, yref_dot: float) -> float:
         if self.kind == "nussbaum":
-            edot = (ydot - yref_dot) if self.use_edot else 0.0
+            mode = self.edot_mode
+            edot = (ydot - yref_dot) if mode == "measured" else (-yref_dot if mode == "reference" else 0.0)
             return self.nb.step(t, y - y_ref, edot, y_ref, self.period)
         return self.pid.step(y_ref - y, yref_dot - ydot)
 

@@ -204,5 +204,5 @@ RIG = RigDefinition(
     devices=devices,
     constants=constants,
     control_period=0.001,
-    bench_experiment="running-foot-cable",  # running-foot-shoe-test is not written yet
+    bench_experiment="running-foot-shoe-test",
 )

@@ -50,7 +50,7 @@
           <geom name="ankle_joint_pulley" type="cylinder" size="0.03 0.012" euler="1.5708 0 0" mass="0.3"/>
           <site name="ankle_site" pos="0 0 0" size="0.005"/>
           <body name="foot" pos="0 0 0">
-            <joint name="ankle" type="hinge" axis="0 -1 0" range="-0.8 0.6" damping="0.2"/>
+            <joint name="ankle" type="hinge" axis="0 -1 0" range="-0.8 0.6" damping="0.2" solreflimit="0.001 1"/>
             <inertial pos="0.04 0 -0.045" mass="0.9" diaginertia="0.0008 0.0035 0.0038"/>
             <geom name="foot_body" type="box" size="0.1 0.045 0.02" pos="0.04 0 -0.045"/>
             <geom name="heel" type="cylinder" size="0.035 0.02" pos="-0.03 0 -0.045" euler="1.5708 0 0"/>
@@ -176,7 +176,7 @@
           <geom name="pad_meta_9_2"/>
         </body>
             <body name="toes" pos="0.14 0 0">
-              <joint name="mtpj" type="hinge" axis="0 -1 0" range="-0.5 1.0" damping="0.05"/>
+              <joint name="mtpj" type="hinge" axis="0 -1 0" range="-0.5 1.0" damping="0.05" solreflimit="0.001 1"/>
               <inertial pos="0.03 0 -0.055" mass="0.1" diaginertia="0.00005 0.00005 0.00008"/>
               <geom name="toe_body" type="box" size="0.03 0.045 0.012" pos="0.03 0 -0.055"/>
               <geom name="mtpj_joint_pulley" type="cylinder" size="0.02 0.01" pos="0 0 -0.05" euler="1.5708 0 0" mass="0.02"/>

@@ -1,0 +1,235 @@
+"""``running-foot-shoe-test``: the robotic foot runs on the instrumented treadmill in the shoe under test.
+
+Protocol (seed 000 §1-2): belt at ``treadmill_speed_kmh`` (rig parameter; default 12.6 km/h = 3.5 m/s,
+the seed's wear-trial speed; the seed's running range is 8-12 km/h). The shank mechanism follows the
+running gait of :class:`experiments.running_foot_control.RunningGait`: in stance the foot rolls on the
+belt *with* the belt (heel, flat, then about the MTPJ), so the sole does not slide on the belt; the
+load axis ``shank_z`` (a spring of the runner's leg stiffness) is lowered by the spring-mass force
+profile of the loaded body mass. The ankle and the MTPJ follow their running-gait angles through the
+Bowden cables under the adaptive law (``law = nussbaum``, the defaults of ``running-foot-cable``; its
+module docstring documents their choice) or the PID.
+
+Measurements
+------------
+* Vertical GRF: the treadmill's force plate (:meth:`leg_testbench.treadmill.Treadmill.plate_wrench`,
+  tared), recorded as ``probes/grf_z``; also the load through the midsole columns (sum of the pads'
+  spring-damper forces), ``probes/sole_load``.
+* Plantar pressure: :class:`leg_testbench.pressure.SolePressure` on the 36 pads, ``probes/pressure/*``
+  and ``probes/region/*`` (region mean).
+
+Metrics (mean over the analysed steps: every stance that starts after ``settle_s`` and ends before
+the run does; body weight BW = ``loaded_mass_kg`` g):
+
+* ``peak_vertical_grf_bw``: the stance's maximum Fz;
+* ``impact_peak_bw``: the first local maximum of Fz (5 ms moving average) within ``impact_window_s``
+  of touchdown, or the window's maximum if Fz rises monotonically through it;
+* ``loading_rate_bw_per_s``: average vertical loading rate, (Fz(80 %) - Fz(20 %)) / Δt between 20 %
+  and 80 % of the impact peak on the rising edge (the usual VALR definition);
+* ``contact_time_s``: time Fz stays above ``contact_threshold_n``;
+* ``peak_pressure_<region>_kpa``: the highest pad pressure in the region over the analysed steps;
+* ``ankle_rms_error_deg``, ``mtpj_rms_error_deg``: joint tracking (true angle - reference) from
+  ``settle_s`` on; ``steps_analysed``.
+
+Plot ``shoe_pressure.png``: vertical GRF [BW], per-region pressure over time, and the sole's pressure
+map at the impact peak and at the peak GRF of the last analysed step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.pressure import SolePressure
+from leg_testbench.rig import Param, Rig
+from leg_testbench.sim import RunResult
+from leg_testbench.treadmill import Treadmill
+
+from .running_foot_control import CONTACT_FRACTION, CONTROL_PARAMS, STRIDE_S, RunningFootController, RunningGait
+from .rigs.running_foot import PAD_AREA, REGIONS, pad_names, shoe
+
+JOINTS = ("ankle", "mtpj")
+
+
+class PlateGRF:
+    """Probe: the treadmill plate's tared vertical and fore-aft GRF, and the load through the midsole."""
+
+    names = ("grf_z", "grf_x", "sole_load")
+
+    def __init__(self, treadmill: Treadmill, sole: SolePressure):
+        self.treadmill, self.sole = treadmill, sole
+        self._pads = np.zeros(len(sole.pads))
+
+    def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None:
+        (fx, _, fz), _ = self.treadmill._zeroed(data, self.treadmill._belt(0))
+        out[0], out[1] = fz, fx
+        self.sole.pad_pressures(data, self._pads)
+        out[2] = self._pads.sum() * self.sole.pad_area
+
+
+def stances(t: np.ndarray, fz: np.ndarray, threshold: float, stride: float, contact: float) -> list[tuple[int, int]]:
+    """(first, last) sample indices of the contact in each planned stance window [kT - 30 ms, kT + T_c + 60 ms]
+    (Fz above threshold; a brief lift-off inside the window does not split the step). Complete windows only."""
+    out = []
+    k = 0
+    while (k * stride + contact + 0.06) <= t[-1]:
+        w = np.flatnonzero((t >= k * stride - 0.03) & (t < k * stride + contact + 0.06) & (fz > threshold))
+        if w.size:
+            out.append((int(w[0]), int(w[-1])))
+        k += 1
+    return out
+
+
+def step_metrics(t: np.ndarray, fz: np.ndarray, s: int, e: int, bw: float, window: float) -> dict[str, float]:
+    """Impact peak, loading rate, peak and contact time of one stance [s, e] (fz in N)."""
+    dt = float(t[1] - t[0])
+    k = max(1, int(round(0.005 / dt)))
+    f = fz[s:e + 1]
+    smooth = np.convolve(f, np.ones(k) / k, mode="same")
+    n_win = min(len(f), max(3, int(round(window / dt))))
+    w = smooth[:n_win]
+    peaks = [i for i in range(1, n_win - 1) if w[i] >= w[i - 1] and w[i] > w[i + 1]]
+    i_imp = peaks[0] if peaks else int(np.argmax(w))
+    impact = float(w[i_imp])
+    rise = smooth[:i_imp + 1]
+    i20 = int(np.argmax(rise >= 0.2 * impact))
+    i80 = int(np.argmax(rise >= 0.8 * impact))
+    rate = (rise[i80] - rise[i20]) / ((i80 - i20) * dt) if i80 > i20 else (rise[i80] - rise[max(i80 - 1, 0)]) / dt
+    return {"peak": float(np.max(f)) / bw, "impact": impact / bw, "rate": float(rate) / bw,
+            "contact": float(t[e] - t[s]) + dt, "t_impact": float(t[s + i_imp]), "t_peak": float(t[s + int(np.argmax(f))])}
+
+
+class RunningFootShoeTest(Experiment):
+    name = "running-foot-shoe-test"
+    rig = "running_foot"
+    controller = "nussbaum (ankle, MTPJ through the cables) + shank servos"
+    description = "The foot runs on the treadmill in the shoe under test: GRF, loading rate, plantar pressure"
+    duration = 3.0
+    params = CONTROL_PARAMS + (
+        Param("settle_s", 0.6, "s", "steps starting before this are not analysed (first touchdown transient)", 0.0, 1e3),
+        Param("contact_threshold_n", 20.0, "N", "vertical GRF above which the foot is in contact", 1.0, 1e3),
+        Param("impact_window_s", 0.06, "s", "window after touchdown in which the impact peak is sought", 0.005, 0.2),
+    )
+
+    def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
+        rp = rig.params
+        gait = RunningGait(rp["treadmill_speed_kmh"] / 3.6, shoe(rp)["shoe_thickness_m"], rp["loaded_mass_kg"],
+                           rp["leg_stiffness_n_per_m"])
+        lead = {n: rig.constants[f"{n}_lead_s"] for n in ("shank_x", "shank_z", "shank_pitch")}
+        controller = RunningFootController(gait, p, lead, rig.definition.control_period, drive_shank=True)
+        treadmill = next(d for d in rig.devices if isinstance(d, Treadmill))
+        sole = SolePressure(rig.model, {r: pad_names(rig.model, r) for r in REGIONS}, PAD_AREA)
+        k0 = gait.n - 1  # start at the end of swing, just before touchdown
+        q0 = gait.q[k0]
+        initial = {"shank_pitch": float(q0[2]), "shank_x": float(q0[3]), "shank_z": float(q0[4]),
+                   "ankle": float(q0[0]), "mtpj": float(q0[1])}
+        return Setup(controller=controller, initial_qpos=initial, probes=(sole, PlateGRF(treadmill, sole)))
+
+    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
+                baseline: RunResult | None = None) -> dict[str, Any]:
+        tr = result.trace
+        t = tr.t
+        bw = rig.constants["body_weight_n"]
+        fz = tr["probes/sole_load"]  # plate Fz reads -1 BW in swing when sampled in the control callback
+        steps = [(s, e) for s, e in stances(t, fz, p["contact_threshold_n"], STRIDE_S, CONTACT_FRACTION * STRIDE_S) if t[s] >= p["settle_s"]]
+        per = [step_metrics(t, fz, s, e, bw, p["impact_window_s"]) for s, e in steps]
+        mean = (lambda key: float(np.mean([x[key] for x in per]))) if per else (lambda key: math.nan)
+        m: dict[str, Any] = {
+            "peak_vertical_grf_bw": mean("peak"), "impact_peak_bw": mean("impact"),
+            "loading_rate_bw_per_s": mean("rate"), "contact_time_s": mean("contact"), "steps_analysed": len(per),
+        }
+        window = np.zeros_like(t, dtype=bool)
+        for s, e in steps:
+            window[s:e + 1] = True
+        for region in REGIONS:
+            cols = [f"probes/pressure/{pad}" for pad in pad_names(rig.model, region)]
+            peak = max(float(np.max(tr[c][window])) for c in cols) if window.any() else math.nan
+            m[f"peak_pressure_{region}_kpa"] = peak / 1e3
+        w = t >= p["settle_s"]
+        for joint in JOINTS:
+            err = tr[f"true/{joint}"][w] - tr[f"controller/{joint}_reference"][w]
+            m[f"{joint}_rms_error_deg"] = float(np.degrees(np.sqrt(np.mean(err ** 2)))) if err.size else math.nan
+        m["belt_speed_mps"] = rig.params["treadmill_speed_kmh"] / 3.6
+        return m
+
+    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+        from leg_testbench.plots import _figure
+
+        tr = result.trace
+        t = tr.t
+        bw = rig.constants["body_weight_n"]
+        fz = tr["probes/sole_load"]  # plate Fz reads -1 BW in swing when sampled in the control callback
+        steps = [(s, e) for s, e in stances(t, fz, p["contact_threshold_n"], STRIDE_S, CONTACT_FRACTION * STRIDE_S) if t[s] >= p["settle_s"]]
+        plt, fig, axes = _figure(2, 3, (15.0, 8.0))
+        ax_f = axes[0, 0]
+        ax_f.plot(t, fz / bw, color="k", lw=1.0, label="plate Fz")
+        ax_f.plot(t, tr["probes/sole_load"] / bw, color="tab:orange", lw=0.8, alpha=0.8, label="midsole load")
+        for s, e in steps:
+            x = step_metrics(t, fz, s, e, bw, p["impact_window_s"])
+            ax_f.plot(x["t_impact"], x["impact"], "v", color="tab:red")
+            ax_f.plot(x["t_peak"], x["peak"], "^", color="tab:blue")
+        ax_f.set_ylabel("vertical GRF [BW]")
+        ax_f.set_xlabel("time [s]")
+        ax_f.legend(fontsize=8)
+        ax_z = axes[1, 0]
+        if steps:
+            s, e = steps[-1]
+            tt = (t[s:e + 1] - t[s]) * 1e3
+            ax_z.plot(tt, fz[s:e + 1] / bw, color="k")
+            ax_z.set_title("last analysed stance", fontsize=9)
+        ax_z.set_xlabel("time from touchdown [ms]")
+        ax_z.set_ylabel("vertical GRF [BW]")
+        ax_r = axes[0, 1]
+        for region in REGIONS:
+            ax_r.plot(t, tr[f"probes/region/{region}"] / 1e3, lw=0.9, label=region)
+        ax_r.set_ylabel("region mean pressure [kPa]")
+        ax_r.set_xlabel("time [s]")
+        ax_r.legend(fontsize=8)
+        ax_j = axes[1, 1]
+        for joint, colour in zip(JOINTS, ("tab:blue", "tab:green")):
+            ax_j.plot(t, np.degrees(tr[f"controller/{joint}_reference"]), "--", color=colour, lw=0.8)
+            ax_j.plot(t, np.degrees(tr[f"true/{joint}"]), color=colour, lw=0.9, label=joint)
+        ax_j.set_ylabel("joint angle [deg] (dashed: reference)")
+        ax_j.set_xlabel("time [s]")
+        ax_j.legend(fontsize=8)
+        # sole maps: pad positions in the foot's frame (toes at their rest pose)
+        model = rig.model
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        foot = rig.body_id("foot")
+        pads = pad_names(model)
+        rot = data.xmat[foot].reshape(3, 3)
+        xy = np.array([(rot.T @ (data.xpos[rig.body_id(n)] - data.xpos[foot]))[:2] for n in pads])
+        cols = [tr.names.index(f"probes/pressure/{n}") for n in pads]
+        if steps:
+            s, e = steps[-1]
+            x = step_metrics(t, fz, s, e, bw, p["impact_window_s"])
+            moments = (("impact peak", x["t_impact"]), ("peak GRF", x["t_peak"]))
+        else:
+            moments = (("peak GRF", float(t[int(np.argmax(fz))])),)
+        vmax = max(1.0, float(np.max(tr.values[:, cols])) / 1e3) if len(t) else 1.0
+        for k, (label, when) in enumerate(moments):
+            ax = axes[k, 2] if len(moments) > 1 else axes[0, 2]
+            i = int(np.argmin(np.abs(t - when)))
+            sc = ax.scatter(xy[:, 0] * 100, xy[:, 1] * 100, c=tr.values[i, cols] / 1e3, cmap="inferno", vmin=0,
+                            vmax=vmax, marker="s", s=420)
+            ax.set_aspect("equal")
+            ax.set_xlim(-8, 21)
+            ax.set_ylim(-5, 5)
+            ax.set_xlabel("x along the foot [cm] (heel left, toes right)")
+            ax.set_title(f"sole pressure at the {label}, t = {when:.3f} s", fontsize=9)
+            fig.colorbar(sc, ax=ax, label="kPa", shrink=0.7)
+        fig.suptitle(f"Shoe test: shoe = {rig.params['shoe']}, belt {rig.params['treadmill_speed_kmh']:.1f} km/h, "
+                     f"law = {p['law']}")
+        path = out_dir / "shoe_pressure.png"
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        return [path]
+
+
+EXPERIMENT = RunningFootShoeTest()
