@@ -1,0 +1,205 @@
+"""``hip-robot-bbo``: GRF control by modifying the hip robot's reference with BBO (seed §4.3-4.5).
+
+After the centre of oscillation is calibrated (as in ``hip-robot-tracking``), three BBO runs:
+
+* phase 1.1 and 1.2 (Table IX): the zero-offsets ``[thigh_bias, vertical_bias]`` over whole
+  strides (rad; the vertical bias in ballscrew radians, > 0 lowers the hip: the seed's 4.817 rad
+  is its 9.73 mm). 1.2 starts from 1.1's best (clipped into 1.2's bounds);
+* phase 2 (Table X): the stance-phase Fourier cosine delta-displacement a1..a6 (eq. 4.2, M = 6,
+  a0 = 0 so it is not a variable) on the vertical reference, with the best biases of phase 1.
+
+Each candidate is one ``hip-robot-tracking`` run without calibration (fixed centre): lead-in,
+two settling strides, then the cost of eq. 4.5 (RMS GRF error over the reference stance, per
+stride) averaged over three strides. A candidate that trips a safety limit gets the optimiser's
+FAILED_COST; the all-zero candidate is always evaluated first (it is each phase's x0). The
+evaluations run in parallel through the optimiser's local backend (a process pool, ``workers``);
+simulation is deterministic for a seed, so a candidate seen before (an elite) is not rerun.
+
+The experiment's own (recorded) run replays the final reference over the same protocol; its
+metrics and plots compare it with the original reference.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from leg_testbench.errors import BadInput
+from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.optimize import FAILED_COST, ParameterSpace, make_optimizer
+from leg_testbench.optimize.backends import EvaluationSpec, make_backend
+from leg_testbench.rig import Param, Rig
+from leg_testbench.sim import RunResult
+
+from .hip_robot_control import CONTROL_PARAMS, N_FOURIER, REFERENCE_PARAMS, HipRobotController, build_reference
+from .hip_robot_tracking import (PROTOCOL_PARAMS, calibrate_centre, grf_metrics, initial_pose, protocol_duration,
+                                 reference_cycle, run_once)
+from .rigs.hip_robot import safety_check
+
+BIAS_NAMES = ("thigh_bias", "vertical_bias")
+DELTA_NAMES = tuple(f"delta_a{k}" for k in range(1, N_FOURIER + 1))
+# Table IX (phase 1.1, 1.2) and Table X (phase 2): population, generations, bounds.
+PHASES = {
+    "1.1": (10, 12, {"thigh_bias": (-0.13, 0.0), "vertical_bias": (0.0, 2.4)}),
+    "1.2": (10, 12, {"thigh_bias": (-0.13, 0.1183), "vertical_bias": (2.0265, 5.5)}),
+    "2": (25, 30, {name: (-0.72, 0.72) for name in DELTA_NAMES}),
+}
+
+BBO_PARAMS = (
+    Param("population", 0, "", "candidates per generation in every phase (0: Tables IX-X)", 0, 1000),
+    Param("generations", 0, "", "generations of every phase (0: Tables IX-X)", 0, 1000),
+    Param("elites", 2, "", "elites kept per generation (Tables IX-X)", 0, 100),
+    Param("mutation", 0.04, "", "BBO mutation probability per SIV (estimate, leg_testbench.optimize.bbo)", 0.0, 1.0),
+    Param("workers", 0, "", "parallel evaluations (0: all cores)", 0, 256),
+    Param("phase2_bound", 0.72, "rad", "|a_k| bound of phase 2 (Table X)", 1e-6, 10.0),
+)
+
+
+def _run_phase(backend, names: tuple[str, ...], bounds: Mapping[str, tuple[float, float]], x0: np.ndarray,
+               fixed: Mapping[str, float], population: int, generations: int, p: Mapping[str, Any], seed: int,
+               cache: dict) -> dict[str, Any]:
+    space = ParameterSpace.from_bounds({n: bounds[n] for n in names})
+    opt = make_optimizer("bbo", space, population, seed=seed, x0=x0, elites=p["elites"], mutation=p["mutation"])
+    history, evaluations, failed = [], 0, 0
+    for _ in range(generations):
+        t0 = time.perf_counter()
+        x = opt.ask()
+        costs = np.full(len(x), np.nan)
+        tasks = []
+        for i, row in enumerate(x):
+            key = tuple(float(v) for v in row)
+            if key in cache:
+                costs[i] = cache[key]
+            else:
+                tasks.append((i, {**fixed, **space.to_dict(row)}))
+        for ev in backend.run(tasks):
+            costs[ev.index] = ev.cost
+            cache[tuple(float(x[ev.index, j]) for j in range(space.dim))] = ev.cost
+            evaluations += 1
+            failed += ev.cost >= FAILED_COST
+        opt.tell(x, costs)
+        ok = costs < FAILED_COST
+        history.append({"generation": opt.generation - 1, "costs": costs.tolist(), "best_cost": float(opt.best_cost),
+                        "mean_cost": float(np.mean(costs[ok])) if ok.any() else None,
+                        "n_evaluated": len(tasks), "wall_s": time.perf_counter() - t0})
+    first = history[0]["costs"][0]  # x0: the all-zero (or inherited) candidate, always row 0 of generation 0
+    return {"best": space.to_dict(opt.best_x), "best_cost": float(opt.best_cost), "initial_cost": float(first),
+            "history": history, "evaluations": evaluations, "failed": failed}
+
+
+class HipRobotBBO(Experiment):
+    name = "hip-robot-bbo"
+    rig = "hip_robot"
+    controller = "sliding_mode"
+    description = "BBO of the hip robot's reference to shape the prosthesis GRF: biases, then Fourier delta (seed §4.5)"
+    duration = 8.0
+    params = tuple(q for q in REFERENCE_PARAMS + CONTROL_PARAMS + PROTOCOL_PARAMS
+                   if q.name not in BIAS_NAMES + DELTA_NAMES) + BBO_PARAMS
+
+    def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
+        cycle = reference_cycle(p)
+        params = {**p, "thigh_bias": 0.0, "vertical_bias": 0.0, **{n: 0.0 for n in DELTA_NAMES}, "delta_from_stride": 1}
+        calibration = []
+        if p["calibrate_centre"]:
+            params["centre_drop"], calibration = calibrate_centre(rig, params, cycle, seed)
+        strides = p["settle_strides"] + p["cost_strides"]
+        eval_duration = protocol_duration(cycle, p, strides)
+        if eval_duration > p["duration_s"]:
+            raise BadInput(f"--duration {p['duration_s']} s is shorter than one evaluation ({eval_duration:.2f} s)")
+        shared = {q.name for q in REFERENCE_PARAMS + CONTROL_PARAMS + PROTOCOL_PARAMS} - set(BIAS_NAMES + DELTA_NAMES)
+        defaults = {q.name: q.default for q in rig.definition.params}
+        fixed: dict[str, Any] = {k: v for k, v in rig.params.items() if v != defaults[k]}
+        fixed.update({k: params[k] for k in shared if k != "duration_s"})
+        fixed["calibrate_centre"] = False
+        spec = EvaluationSpec("hip-robot-tracking", fixed, "grf_cost_n", seed=seed, duration=eval_duration)
+        workers = p["workers"] or (os.cpu_count() or 1)
+        backend = make_backend("local", spec, workers)
+        phases: dict[str, dict[str, Any]] = {}
+        wall0 = time.perf_counter()
+        try:
+            pop, gens, bounds = PHASES["1.1"]
+            phases["1.1"] = _run_phase(backend, BIAS_NAMES, bounds, np.zeros(2), {}, p["population"] or pop,
+                                       p["generations"] or gens, p, seed, {})
+            pop, gens, bounds = PHASES["1.2"]
+            x0 = np.array([phases["1.1"]["best"][n] for n in BIAS_NAMES])
+            x0 = np.clip(x0, [bounds[n][0] for n in BIAS_NAMES], [bounds[n][1] for n in BIAS_NAMES])
+            phases["1.2"] = _run_phase(backend, BIAS_NAMES, bounds, x0, {}, p["population"] or pop,
+                                       p["generations"] or gens, p, seed + 1, {})
+            bias_phase = min(("1.1", "1.2"), key=lambda k: phases[k]["best_cost"])
+            biases = phases[bias_phase]["best"]
+            pop, gens, _ = PHASES["2"]
+            bound = p["phase2_bound"]
+            phases["2"] = _run_phase(backend, DELTA_NAMES, {n: (-bound, bound) for n in DELTA_NAMES},
+                                     np.zeros(N_FOURIER), biases, p["population"] or pop, p["generations"] or gens,
+                                     p, seed + 2, {})
+        finally:
+            backend.close()
+        wall = time.perf_counter() - wall0
+        evaluations = sum(ph["evaluations"] for ph in phases.values())
+        strides_per_eval = eval_duration / cycle.period
+        final = {**params, **biases, **phases["2"]["best"]}
+        self._state = {"phases": phases, "biases": biases, "bias_phase": bias_phase, "final": final,
+                       "original": params, "cycle": cycle, "calibration": calibration, "wall": wall,
+                       "evaluations": evaluations, "workers": workers,
+                       "strides_simulated": evaluations * strides_per_eval}
+        # The original reference over the same protocol, for the comparison plots.
+        self._state["original_run"], self._state["original_table"] = run_once(rig, params, cycle, eval_duration, seed)
+        period = rig.definition.control_period
+        table = build_reference(cycle, final, p["duration_s"], period)
+        self._table = table
+        return Setup(controller=HipRobotController(table, final, period), initial_qpos=initial_pose(table),
+                     safety=safety_check(rig.model, rig.params))
+
+    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
+                baseline: RunResult | None = None) -> dict[str, Any]:
+        s = self._state
+        ph = s["phases"]
+        initial = ph["1.1"]["initial_cost"]
+        after_bias = ph[s["bias_phase"]]["best_cost"]
+        final = min(ph["2"]["best_cost"], after_bias)
+        replay = grf_metrics(result, self._table, p)
+        m: dict[str, Any] = {
+            "grf_cost_initial": initial,
+            "grf_cost_after_bias_1_1": ph["1.1"]["best_cost"],
+            "grf_cost_after_bias": after_bias,
+            "grf_cost_final": final,
+            "grf_cost_reduction_pct": 100.0 * (1.0 - final / initial) if initial < FAILED_COST else math.nan,
+            "grf_cost_final_replay": replay["grf_cost_n"],
+            "best_thigh_bias_rad": s["biases"]["thigh_bias"],
+            "best_vertical_bias_rad": s["biases"]["vertical_bias"],
+            "best_vertical_bias_mm": s["biases"]["vertical_bias"] * 0.0127 / (2 * math.pi) * 1000.0,
+            **{f"best_{n}_rad": v for n, v in ph["2"]["best"].items()},
+            "evaluations": s["evaluations"],
+            "failed_evaluations": sum(x["failed"] for x in ph.values()),
+            "optimisation_wall_s": s["wall"],
+            "strides_simulated": s["strides_simulated"],
+            "strides_per_s": s["strides_simulated"] / s["wall"] if s["wall"] > 0 else math.nan,
+            "workers": s["workers"],
+            "centre_drop_m": s["original"]["centre_drop"],
+            "replay_stance_knee_flexion_rad": replay["stance_knee_flexion_rad"],
+        }
+        return m
+
+    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+        from leg_testbench.plots import convergence_plot
+
+        from .hip_robot_plots import bbo_reference_figure
+
+        s = self._state
+        paths = []
+        for name, phase in s["phases"].items():
+            tag = name.replace(".", "_")
+            paths.append(convergence_plot(phase["history"], out_dir / f"convergence_phase{tag}.png",
+                                          title=f"hip-robot-bbo phase {name}: GRF cost (eq. 4.5) [N]"))
+        paths.append(bbo_reference_figure(s["original_run"], s["original_table"], result, self._table,
+                                          out_dir / "reference_and_grf.png"))
+        return paths
+
+
+EXPERIMENT = HipRobotBBO()

@@ -1,0 +1,195 @@
+"""``hip-robot-tracking``: the hip robot walks the passive prosthesis on the treadmill (seed §3.5).
+
+Protocol: the centre of oscillation is lowered until the peak load-cell force of a stride matches
+the reference's peak shank force (bisection over short runs, as the seed lowered it with a dSpace
+slider), then the robot walks ``duration`` seconds (default about 11 strides) with the two
+sliding-mode loops tracking the periodic references (thigh angle, vertical hip displacement).
+
+Metrics, over the strides after ``settle_strides``: ``rms_error_vertical_mm``,
+``rms_error_thigh_deg`` (true stage positions vs reference), ``stance_knee_flexion_rad`` (peak
+knee potentiometer reading during the reference stance; seed: 0.74 rad robot, 0.82 rad reference)
+and ``reference_stance_knee_flexion_rad``, ``grf_rmse_n`` (load cell vs the reference shank force
+of eq. 2.7 over stance), and ``grf_cost_n``, the BBO cost of eq. 4.5: RMS stance error of each of
+``cost_strides`` strides after the settling strides, averaged.
+
+The tunable keys (zero-offsets and the Fourier delta) make this experiment the evaluation that
+``hip-robot-bbo`` optimises, and ``leg-testbench optimize hip-robot-tracking`` works on it too.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.rig import Param, Rig
+from leg_testbench.sensing import SensorSuite
+from leg_testbench.sim import RunResult, Runner
+
+from .hip_robot_control import (CONTROL_PARAMS, M_TO_RAD, N_FOURIER, REFERENCE_PARAMS, HipRobotController,
+                                ReferenceTable, build_reference, reference_cycle)
+from .rigs.hip_robot import safety_check
+
+PROTOCOL_PARAMS = (
+    Param("calibrate_centre", True, "", "lower the centre of oscillation until peak GRF matches the reference (§3.5)"),
+    Param("calibration_low", 0.10, "m", "calibration: first (highest) centre, as carriage drop", 0.0, 0.3048),
+    Param("calibration_high", 0.26, "m", "calibration: lowest centre tried", 0.0, 0.3048),
+    Param("calibration_step", 0.01, "m", "calibration: lowering step before the final bisection", 1e-4, 0.1),
+    Param("settle_strides", 2, "", "strides after the lead-in before metrics (seed §4.4: at least one)", 0, 100),
+    Param("cost_strides", 3, "", "strides the GRF cost averages (seed §4.5: three)", 1, 100),
+)
+
+
+def protocol_duration(cycle, p: Mapping[str, Any], strides: int) -> float:
+    """Run length for the lead-in plus ``strides`` full strides (a few ms spare)."""
+    return (1.0 - p["start_phase"]) * cycle.period + strides * cycle.period + 0.01
+
+
+def initial_pose(table: ReferenceTable) -> dict[str, float]:
+    return {"vertical": -table.vertical[0][0] / M_TO_RAD, "thigh": float(table.thigh[0][0]),
+            "knee": float(max(table.cycle.knee(table.tau[0]), 0.0))}
+
+
+def run_once(rig: Rig, p: Mapping[str, Any], cycle, duration: float, seed: int) -> tuple[RunResult, ReferenceTable]:
+    """One unrecorded run (calibration), with the same controller, devices and safety as the experiment."""
+    period = rig.definition.control_period
+    table = build_reference(cycle, p, duration, period)
+    controller = HipRobotController(table, p, period)
+    sensors = SensorSuite(rig.model, rig.sensor_specs, period, seed=seed)
+    runner = Runner(rig, controller, sensors=sensors, devices=rig.devices, safety=safety_check(rig.model, rig.params))
+    return runner.run(duration, initial_pose(table)), table
+
+
+def stride_windows(table: ReferenceTable, t: np.ndarray) -> dict[int, np.ndarray]:
+    """Trace-row masks of each full stride n >= 1 inside the trace."""
+    tau = np.interp(t, table.t, table.tau)
+    stride = np.floor(tau / table.cycle.period + 1e-9).astype(int)
+    last_full = int(np.floor((tau[-1] + 1e-9) / table.cycle.period)) - 1
+    return {n: stride == n for n in range(1, last_full + 1)}
+
+
+def calibrate_centre(rig: Rig, p: Mapping[str, Any], cycle, seed: int) -> tuple[float, list[tuple[float, float]]]:
+    """Carriage drop at which the peak load-cell force of stride 2 equals the reference peak (§3.5)."""
+    target = float(np.max(cycle.shank_force(np.linspace(0.0, cycle.period, 2000))))
+    lo, hi = p["calibration_low"], p["calibration_high"]
+    duration = protocol_duration(cycle, p, 2)
+    trials: list[tuple[float, float]] = []
+    base = {**p, **{f"delta_a{k}": 0.0 for k in range(1, N_FOURIER + 1)}, "thigh_bias": 0.0, "vertical_bias": 0.0}
+
+    def peak(drop: float) -> float:
+        result, table = run_once(rig, {**base, "centre_drop": drop}, cycle, duration, seed)
+        if result.status != "ok":
+            return math.inf  # a stop while lowering: too low
+        window = stride_windows(table, result.trace.t).get(2)
+        value = float(np.max(result.trace["sensors/load_cell"][window])) if window is not None and window.any() else 0.0
+        trials.append((drop, value))
+        return value
+
+    # Lower in steps (the seed's slider) until the peak passes the target, then bisect that step:
+    # lowering further makes the passive knee buckle and the peak fall again, so a plain
+    # bisection over the whole range could settle on the far side.
+    step = p["calibration_step"]
+    drop = lo
+    while peak(drop) < target:
+        if drop >= hi:
+            return hi, trials  # never reached: lowest centre
+        lo, drop = drop, min(drop + step, hi)
+    hi = drop
+    while hi - lo > 2e-4:
+        mid = 0.5 * (lo + hi)
+        if peak(mid) > target:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi), trials
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
+
+
+def grf_metrics(result: RunResult, table: ReferenceTable, p: Mapping[str, Any]) -> dict[str, Any]:
+    """Eq. 4.5 per stride over the reference stance window, and the tracking metrics."""
+    tr = result.trace
+    t = tr.t
+    tau = np.interp(t, table.t, table.tau)
+    cycle = table.cycle
+    reference = cycle.shank_force(tau)
+    measured = tr["sensors/load_cell"]
+    stance = cycle.in_stance(tau)
+    windows = stride_windows(table, t)
+    settle, n_cost = p["settle_strides"], p["cost_strides"]
+    analysed = [n for n in windows if n > settle]
+    per_stride = {n: _rms((reference - measured)[windows[n] & stance]) for n in analysed}
+    cost_strides = [n for n in analysed if n <= settle + n_cost]
+    m: dict[str, Any] = {
+        "grf_cost_n": float(np.mean([per_stride[n] for n in cost_strides])) if len(cost_strides) == n_cost else math.nan,
+        "strides_analysed": len(analysed),
+    }
+    if analysed:
+        keep = np.any([windows[n] for n in analysed], axis=0)
+        m["grf_rmse_n"] = _rms((reference - measured)[keep & stance])
+        m["rms_error_vertical_mm"] = 1000.0 * _rms((tr["true/vertical"] - tr["controller/vertical_reference"])[keep])
+        m["rms_error_thigh_deg"] = math.degrees(_rms((tr["true/thigh"] - tr["controller/thigh_reference"])[keep]))
+        knee = tr["sensors/knee_angle"]
+        m["stance_knee_flexion_rad"] = float(np.mean([np.max(knee[windows[n] & stance]) for n in analysed]))
+        m["peak_grf_n"] = float(np.mean([np.max(measured[windows[n]]) for n in analysed]))
+        loaded = measured > 20.0
+        m["stance_fraction"] = float(np.mean(loaded[keep]))
+    else:
+        for key in ("grf_rmse_n", "rms_error_vertical_mm", "rms_error_thigh_deg", "stance_knee_flexion_rad",
+                    "peak_grf_n", "stance_fraction"):
+            m[key] = math.nan
+    grid = np.linspace(0.0, cycle.period, 2000, endpoint=False)
+    m["reference_stance_knee_flexion_rad"] = float(np.max(cycle.knee(grid[grid < cycle.toe_off])))
+    m["reference_peak_grf_n"] = float(np.max(cycle.shank_force(grid)))
+    m["reference_stance_fraction"] = cycle.stance_fraction
+    m["vertical_amp_saturated_pct"] = 100.0 * float(np.mean(np.abs(tr["commands/vertical_amp"]) >= 10.0))
+    m["rotary_amp_saturated_pct"] = 100.0 * float(np.mean(np.abs(tr["commands/rotary_amp"]) >= 10.0))
+    return m
+
+
+class HipRobotTracking(Experiment):
+    name = "hip-robot-tracking"
+    rig = "hip_robot"
+    controller = "sliding_mode"
+    description = "hip robot walks a passive prosthesis on the treadmill, SMC tracking of gait references (seed §3.5)"
+    duration = 14.0
+    params = REFERENCE_PARAMS + CONTROL_PARAMS + PROTOCOL_PARAMS
+    # Table IX (phase 1.1/1.2 union) and Table X bounds.
+    tunable = {"thigh_bias": (-0.13, 0.1183), "vertical_bias": (0.0, 5.5),
+               **{f"delta_a{k}": (-0.72, 0.72) for k in range(1, N_FOURIER + 1)}}
+    cost_metric = "grf_cost_n"
+
+    def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
+        cycle = reference_cycle(p)
+        params = dict(p)
+        self._calibration: list[tuple[float, float]] = []
+        if p["calibrate_centre"]:
+            params["centre_drop"], self._calibration = calibrate_centre(rig, params, cycle, seed)
+        period = rig.definition.control_period
+        table = build_reference(cycle, params, p["duration_s"], period)
+        self._table, self._centre = table, params["centre_drop"]
+        return Setup(controller=HipRobotController(table, params, period), initial_qpos=initial_pose(table),
+                     safety=safety_check(rig.model, rig.params))
+
+    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
+                baseline: RunResult | None = None) -> dict[str, Any]:
+        m = grf_metrics(result, self._table, p)
+        m["centre_drop_m"] = self._centre
+        m["calibration_runs"] = len(self._calibration)
+        m["stride_time_s"] = self._table.cycle.period
+        return m
+
+    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+        from .hip_robot_plots import tracking_figure
+
+        return [tracking_figure(result, self._table, out_dir / "tracking.png",
+                                title=f"hip robot tracking, centre drop {self._centre * 1000:.1f} mm")]
+
+
+EXPERIMENT = HipRobotTracking()

@@ -1,0 +1,95 @@
+"""Hip robot rig (seed 004 Tables I-V), its walking run, safety stops, user references, BBO smoke."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from experiments import get_experiment
+from experiments.hip_robot_tracking import protocol_duration, run_once, stride_windows
+from experiments.rigs import get_rig
+from experiments.rigs.hip_robot import from_seed_vertical, linear_reflected_mass, to_seed_vertical
+from leg_testbench.cli import main
+from leg_testbench.experiment import prepare, run_experiment
+from leg_testbench.rig import Rig
+
+CENTRE = 0.176  # carriage drop that the calibration finds for the default rig (about 176 mm)
+
+
+def test_rig_figures_follow_the_tables():
+    rig = Rig(get_rig("hip_robot"))
+    m = rig.model
+    vertical, thigh = m.joint("vertical"), m.joint("thigh")
+    # eq. 2.5: the carriage sees η J (2π/l)² of motor and screw, about 308 kg with Table IV's J
+    assert m.dof_armature[vertical.dofadr[0]] == pytest.approx(0.84 * 0.0015 * (2 * math.pi / 0.0127) ** 2)
+    assert linear_reflected_mass() == pytest.approx(308.4, abs=0.1)
+    assert m.dof_armature[thigh.dofadr[0]] == pytest.approx(0.3352 + 80**2 * 1.82e-4)  # J0 + n² Jm
+    assert m.dof_damping[thigh.dofadr[0]] == pytest.approx(9.75)
+    assert m.actuator("vertical_amp").gear[0] == 375.0 and m.actuator("rotary_amp").gear[0] == 15.0
+    assert list(m.actuator("vertical_amp").ctrlrange) == [-10.0, 10.0]
+    assert m.jnt_range[vertical.id][0] == pytest.approx(-12 * 0.0254)
+    # Table IX's 4.817 rad vertical bias is the seed's 9.73 mm (§4.5.1): ballscrew radians
+    assert -from_seed_vertical(4.817) * 1000 == pytest.approx(9.73, abs=0.01)
+    assert to_seed_vertical(from_seed_vertical(3.0)) == pytest.approx(3.0)
+
+
+@pytest.fixture(scope="module")
+def walk():
+    experiment = get_experiment("hip-robot-tracking")
+    prepared = prepare(experiment, {"calibrate_centre": False, "centre_drop": CENTRE}, 0, 3.0)
+    cycle = prepared.setup.controller.table.cycle
+    duration = protocol_duration(cycle, prepared.params, 2)
+    result, table = run_once(prepared.rig, prepared.params, cycle, duration, 0)
+    return result, table, prepared
+
+
+def test_walks_the_prosthesis_with_stance_and_swing(walk):
+    result, table, _ = walk
+    assert result.status == "ok"
+    tr = result.trace
+    stride = stride_windows(table, tr.t)[2]
+    load = tr["sensors/load_cell"][stride]
+    assert 500 < load.max() < 1100  # near the reference peak of 763 N at the calibrated centre
+    assert np.mean(load > 20) < 0.64  # the passive leg's stance is shorter than the reference's (seed §3.5)
+    swing = np.mod(np.interp(tr.t, table.t, table.tau), table.cycle.period) > 0.85 * table.cycle.period
+    assert abs(np.mean(tr["sensors/load_cell"][stride & swing])) < 20  # foot in the air: only its own weight
+    error_mm = 1000 * (tr["true/vertical"] - tr["controller/vertical_reference"])[stride]
+    assert np.sqrt(np.mean(error_mm**2)) < 2.0
+    # the forefoot keel carries the late-stance load and springs back at toe-off
+    assert tr["true/forefoot_keel"][stride].min() < -0.05
+    assert abs(tr["true/forefoot_keel"][stride & swing]).max() < 0.02
+
+
+@pytest.mark.parametrize("override, reason", [({"max_load": 100.0}, "excessive load"),
+                                              ({"vertical_speed_limit": 0.05}, "vertical velocity limit")])
+def test_safety_limits_stop_the_run(walk, override, reason):
+    _, _, prepared = walk
+    rig = Rig(get_rig("hip_robot"), override)
+    result, _ = run_once(rig, prepared.params, prepared.setup.controller.table.cycle, 2.0, 0)
+    assert result.status == "safety_stop"
+    assert reason in result.message
+
+
+def test_bad_reference_files_exit_2(tmp_path, capsys):
+    assert main(["run", "hip-robot-tracking", "--out", str(tmp_path / "a"), "--set", "reference=/no/such.mot"]) == 2
+    bad = tmp_path / "ik.csv"
+    bad.write_text("time,pelvis_ty\n0,1\n0.1,1\n")
+    assert main(["run", "hip-robot-tracking", "--out", str(tmp_path / "b"), "--set", f"reference={bad}"]) == 2
+    assert "hip_flexion_r" in capsys.readouterr().err
+
+
+def test_bbo_smoke_keeps_or_lowers_the_cost_and_plots(tmp_path):
+    overrides = {"calibrate_centre": False, "centre_drop": CENTRE, "population": 2, "generations": 2, "elites": 1,
+                 "settle_strides": 1, "cost_strides": 1, "workers": 2}
+    summary = run_experiment(get_experiment("hip-robot-bbo"), out_dir=tmp_path, overrides=overrides, duration=3.0,
+                             rerun=False, mcap=False)
+    assert summary["status"] == "ok"
+    m = summary["metrics"]
+    assert m["grf_cost_final"] <= m["grf_cost_after_bias"] <= m["grf_cost_initial"]
+    assert m["grf_cost_final_replay"] == pytest.approx(m["grf_cost_final"], rel=1e-9)  # deterministic replay
+    assert 100 < m["grf_cost_initial"] < 1000
+    for name in ("convergence_phase1_1.png", "convergence_phase1_2.png", "convergence_phase2.png",
+                 "reference_and_grf.png"):
+        assert (tmp_path / name).stat().st_size > 1000
+    assert json.loads((tmp_path / "summary.json").read_text())["metrics"]["evaluations"] >= 6
