@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit
 
 from leg_testbench.muscles import GHMuscles, gh_leg_muscles
+from leg_testbench.muscles.gh import gh_control_step
 
 MUSCLES = ("SOL", "TA", "GAS", "VAS", "HAM", "GLU", "HFL")
 SOL, TA, GAS, VAS, HAM, GLU, HFL = range(7)
@@ -253,6 +254,38 @@ def reflex_step(K, fmax, delays, buf, state, x, alpha, stim, signals):
     state[ST_STANCE_PREV + 1] = 1.0 if stance1 else 0.0
 
 
+@njit(cache=True)
+def sensor_tick(layout, sign, offset, thr, w, v, phi, x, K, fmax, delays, buf, state, alpha, stim, signals,
+                P, C, G, lce, act, dt, nsub, force, lmtu, arms, torque, cmd):
+    """One control tick straight from a sensor vector ``v`` (the walker's path, one numba call):
+    joint angles φ = sign·q + offset (GH inner angles), the neural inputs, :func:`reflex_step`, the
+    muscles (``gh_control_step``), and the joint commands cmd = sign·τ. ``layout`` (int64): indices
+    in ``v`` of the 6 joint angles, the 2 knee rates, trunk pitch and rate (−1: none), and per leg two
+    vertical-GRF entries summed (the second −1: one sensor). Same arithmetic as
+    :meth:`GeyerHerrController.step`."""
+    for j in range(6):
+        phi[j] = v[layout[j]] * sign + offset[j]
+    M = force.shape[0]
+    for m in range(M):
+        x[IN_F + m] = force[m]
+        x[IN_LCE + m] = lce[m] / P[m, 2]
+    for leg in range(2):
+        g = v[layout[10 + 2 * leg]]
+        if layout[11 + 2 * leg] >= 0:
+            g = g + v[layout[11 + 2 * leg]]
+        x[IN_CONTACT + leg] = 1.0 if g > thr else 0.0
+        x[IN_LOAD + leg] = g / w
+        x[IN_KNEE_RATE + leg] = sign * v[layout[6 + leg]]
+    x[IN_KNEE] = phi[1]
+    x[IN_KNEE + 1] = phi[4]
+    x[IN_THETA] = v[layout[8]] if layout[8] >= 0 else 0.0
+    x[IN_THETA_RATE] = v[layout[9]] if layout[9] >= 0 else 0.0
+    reflex_step(K, fmax, delays, buf, state, x, alpha, stim, signals)
+    gh_control_step(P, C, G, phi, stim, lce, act, dt, nsub, force, lmtu, arms, torque)
+    for j in range(6):
+        cmd[j] = sign * torque[j]
+
+
 class GeyerHerrReflex:
     """The neural layer with its delay lines; ``step(x)`` takes the N_INPUTS vector, returns S (14,)."""
 
@@ -286,7 +319,7 @@ class GeyerHerrController:
     """
 
     def __init__(self, params: GHReflexParams | None = None, period: float = 1e-3, substeps: int = 4,
-                 stance_threshold: float = 10.0, load_weight: float = 80.0 * 9.81, muscles=None):
+                 stance_threshold: float = 10.0, load_weight: float = 53.5 * 9.81, muscles=None):
         self.params = params or GHReflexParams()
         self.period, self.substeps = period, int(substeps)
         self.stance_threshold, self.load_weight = stance_threshold, load_weight
@@ -300,19 +333,33 @@ class GeyerHerrController:
         self.reflex.reset()
 
     def step(self, angles: np.ndarray, knee_rates: tuple[float, float], grf_z: tuple[float, float],
-             theta: float, theta_rate: float) -> np.ndarray:
-        """One control period; returns the 6 joint torques [N m] (a view, reused)."""
+             theta: float, theta_rate: float, load: tuple[float, float] | None = None) -> np.ndarray:
+        """One control period; returns the 6 joint torques [N m] (a view, reused).
+
+        ``load``: the legs' measured axial loads [N] (thigh compression, reference §4.3); λ = load /
+        ``load_weight``. Without it λ = vertical GRF / ``load_weight``."""
         x, m = self.x, self.muscles
         x[IN_F:IN_F + 14] = m.force
         np.divide(m.lce, m.P[:, 2], out=x[IN_LCE:IN_LCE + 14])
         thr, w = self.stance_threshold, self.load_weight
         x[IN_CONTACT] = 1.0 if grf_z[0] > thr else 0.0
         x[IN_CONTACT + 1] = 1.0 if grf_z[1] > thr else 0.0
-        x[IN_LOAD] = grf_z[0] / w
-        x[IN_LOAD + 1] = grf_z[1] / w
+        src = grf_z if load is None else load
+        x[IN_LOAD] = src[0] / w
+        x[IN_LOAD + 1] = src[1] / w
         x[IN_KNEE] = angles[1]
         x[IN_KNEE + 1] = angles[4]
         x[IN_KNEE_RATE], x[IN_KNEE_RATE + 1] = knee_rates
         x[IN_THETA], x[IN_THETA_RATE] = theta, theta_rate
         stim = self.reflex.step(x)
         return m.step(angles, stim, self.period, self.substeps)
+
+    def step_sensors(self, layout: np.ndarray, sign: float, offset: np.ndarray, v: np.ndarray,
+                     phi: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+        """:meth:`step` from a rig's sensor vector in one numba call (see :func:`sensor_tick`);
+        writes the GH angles to ``phi`` and the joint commands (sign·τ) to ``cmd``."""
+        r, m = self.reflex, self.muscles
+        sensor_tick(layout, sign, offset, self.stance_threshold, self.load_weight, v, phi, self.x, r.K, r.fmax,
+                    r.delays, r.buf, r.state, r.alpha, r.stim, r.signals, m.P, m.C, m.G, m.lce, m.act,
+                    self.period / self.substeps, self.substeps, m.force, m.lmtu, m.arms, m.torque, cmd)
+        return cmd

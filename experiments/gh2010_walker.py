@@ -2,22 +2,34 @@
 
 The 14 virtual GH muscles (4 substeps per 1 ms control period, seed 001 §III-B) and the reflex
 layer run in the controller (controllers/reflex_geyer_herr.py); the walker's joints receive the
-muscle torques. Sensors: joint and trunk-pitch encoders (near-ideal), foot touch sensors (vertical
-GRF; stance when > 10 N, load factor λ = GRF / (m_total g)). Initial state reference §4.5: left leg
+muscle torques. Sensors: joint and trunk-pitch encoders (near-ideal), vertical GRF per leg (heel +
+ball points of the rig's GH ground model, or MuJoCo touch sensors with ``contact=mujoco``; stance when
+> 10 N; load factor λ = GRF / (m_HAT g), the reference's port of the thigh load sensor, §3.2/§4.3). Initial state reference §4.5: left leg
 stance (GH ankle 85°, knee 175°, hip 175°), right leg swing (90°, 175°, 140°), all segments at
 1.3 m/s forward, HAT upright, left foot on the ground. Nominal gains: Geyer's code ([CTRL],
 ``gains=code``) or SCONE's paper proxy (``gains=paper``).
 
+``--set ground=treadmill`` puts the walker on the common treadmill (belt at ``treadmill_speed``,
+default 1.3 m/s; the walker starts at 1.3 m/s over the belt, i.e. initial_speed − belt speed in the
+world), with the GH ground forces acting between the feet and the belt.
+
 Metrics: walk_time_s (until the hip drops below 0.6 m or the trunk pitches past 60°, or the end),
-fell, mean_speed_m_s (mean forward hip speed over the walk), stride_time_s (mean interval between left
-touch-downs after the first 2 s), steps; plot: left-leg muscle stimulations over the normalised
-gait cycle.
+fell, mean_speed_m_s (mean forward hip speed over the walk, relative to the ground or belt), stride_time_s (mean interval between left
+touch-downs after the first 2 s), steps, effort (mean Σ S² of the 14 muscles), gh_cost (the optimiser's staged cost, see
+:func:`staged_cost`); plots: left-leg muscle stimulations over the normalised gait cycle, and
+``gait_traces.png`` (GRF, joint angles, stance/DS, stimulations over the last 3 s).
+
+Optimisation: ``tunable`` = 20 reflex gains/offsets (TUNABLE_GAINS, bounds around the code set),
+``cost_metric`` = ``gh_cost``; campaigns need ``--set fall_stops=false`` (the optimiser scores a
+stopped run as failed, flat). ``gains=found`` runs the set shipped in
+``models/gh2010_walker/gh2010_walker_cmaes.json`` (which also names the command that found it).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -30,11 +42,39 @@ from leg_testbench.experiment import Experiment, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .rigs.gh2010_walker import GH_SIGN, JOINTS, M_TOTAL, from_gh, to_gh
+from .rigs.gh2010_walker import GH_SIGN, JOINTS, M_HAT, from_gh, to_gh
 
 # reference §4.5, GH inner angles [deg]
 INITIAL_GH_DEG = {"l_ankle": 85.0, "l_knee": 175.0, "l_hip": 175.0, "r_ankle": 90.0, "r_knee": 175.0, "r_hip": 140.0}
 STIM_NAMES = tuple(f"stim_{s}{m}" for s in ("l_", "r_") for m in MUSCLES)
+
+
+# Tunable reflex gains and offsets (the quantities Geyer's parameterised [CTRL] copy scales,
+# reference §3.4); defaults: the code column. Bounds around the nominal set for CMA-ES.
+_CODE = GHReflexParams()
+TUNABLE_GAINS = {
+    "S0_VAS": (0.0, 0.2), "G_SOL": (0.6, 2.0), "G_SOLTA": (0.1, 0.8), "G_TA": (0.5, 2.0), "loff_TA": (0.6, 0.8),
+    "G_GAS": (0.5, 2.0), "G_VAS": (0.6, 2.0), "k_phi": (0.5, 4.0), "k_p": (0.8, 3.5), "k_d": (0.05, 0.5),
+    "theta_ref": (0.0, 0.2), "S0_BAL": (0.0, 0.15), "delta_S": (0.05, 0.5), "G_HFL": (0.1, 1.0),
+    "loff_HFL": (0.5, 0.8), "k_lean": (0.3, 2.5), "G_HAMHFL": (1.0, 8.0), "loff_HAM": (0.7, 1.0),
+    "G_HAM": (0.2, 1.3), "G_GLU": (0.1, 1.0),
+}
+GAIN_PARAMS = tuple(Param(k, float(getattr(_CODE, k)), "", f"reflex parameter {k} (controllers.reflex_geyer_herr."
+                          f"GHReflexParams; the base set's value unless set)", lo, hi)
+                    for k, (lo, hi) in TUNABLE_GAINS.items())
+FOUND_FILE = Path(__file__).resolve().parent.parent / "models" / "gh2010_walker" / "gh2010_walker_cmaes.json"
+
+
+def reflex_params(p: Mapping[str, Any]) -> GHReflexParams:
+    """The base set (``gains``) with every gain parameter that differs from the code default applied."""
+    if p["gains"] == "found":
+        import json
+        base = GHReflexParams(**{k: float(v) for k, v in json.loads(FOUND_FILE.read_text())["params"].items()
+                                 if k in TUNABLE_GAINS})
+    else:
+        base = GHReflexParams.variant(p["gains"])
+    set_ = {k: float(p[k]) for k in TUNABLE_GAINS if k in p and float(p[k]) != float(getattr(_CODE, k))}
+    return replace(base, **set_)
 
 
 class GH2010Control:
@@ -42,13 +82,14 @@ class GH2010Control:
 
     def __init__(self, p: Mapping[str, Any], period: float = 1e-3):
         self.period = period
-        self.law = GeyerHerrController(GHReflexParams.variant(p["gains"]), period=period, substeps=p["substeps"],
-                                       stance_threshold=p["stance_threshold_n"], load_weight=M_TOTAL * 9.81)
+        self.law = GeyerHerrController(reflex_params(p), period=period, substeps=p["substeps"],
+                                       stance_threshold=p["stance_threshold_n"], load_weight=M_HAT * 9.81)
         self._cmd = {j: 0.0 for j in JOINTS}
         self._signals = {**{k: 0.0 for k in STIM_NAMES}, "stance_l": 0.0, "stance_r": 0.0, "ds_l": 0.0, "ds_r": 0.0}
         self._started = False
         self._q = np.zeros(6)
         self._phi = np.zeros(6)
+        self._cmdv = np.zeros(6)
 
     def reset(self, io: RigIO) -> None:
         names = [s.name for s in io.sensors]
@@ -56,25 +97,26 @@ class GH2010Control:
         self._iv = np.array([names.index(f"{j}_velocity") for j in JOINTS])
         self._ip = names.index("trunk_pitch") if "trunk_pitch" in names else -1
         self._ipv = names.index("trunk_pitch_velocity") if "trunk_pitch" in names else -1
-        self._ig = (names.index("l_grf"), names.index("r_grf"))
+        # vertical GRF per leg: one sensor (MuJoCo contact) or heel + ball (GH contact device)
+        self._ig = tuple([names.index(f"{s}_grf")] if f"{s}_grf" in names else
+                         [names.index(f"{s}_heel_grf"), names.index(f"{s}_ball_grf")] for s in "lr")
+        g = [list(ix) + [-1] * (2 - len(ix)) for ix in self._ig]
+        self._layout = np.array([*self._iq, self._iv[1], self._iv[4], self._ip, self._ipv, *g[0], *g[1]],
+                                dtype=np.int64)
         self._started = False
 
     def step(self, t: float, y: SignalFrame) -> Mapping[str, float]:
         v = y.values
-        np.take(v, self._iq, out=self._q)
-        phi = self._phi
-        np.multiply(self._q, GH_SIGN, out=phi)
-        phi += _GH_OFFSET
         if not self._started:
-            self.law.reset(phi)
+            np.take(v, self._iq, out=self._q)
+            np.multiply(self._q, GH_SIGN, out=self._phi)
+            self._phi += _GH_OFFSET
+            self.law.reset(self._phi)
             self._started = True
-        theta = v[self._ip] if self._ip >= 0 else 0.0
-        theta_rate = v[self._ipv] if self._ipv >= 0 else 0.0
-        tq = self.law.step(phi, (GH_SIGN * v[self._iv[1]], GH_SIGN * v[self._iv[4]]),
-                           (v[self._ig[0]], v[self._ig[1]]), theta, theta_rate)
+        out = self.law.step_sensors(self._layout, GH_SIGN, _GH_OFFSET, v, self._phi, self._cmdv)
         cmd = self._cmd
         for i, j in enumerate(JOINTS):
-            cmd[j] = GH_SIGN * tq[i]
+            cmd[j] = out[i]
         return cmd
 
     def signals(self) -> Mapping[str, float]:
@@ -86,6 +128,12 @@ class GH2010Control:
 
 
 _GH_OFFSET = to_gh(np.zeros(6))
+
+
+def belt_speed(rig: Rig) -> float:
+    """The treadmill's belt speed [m/s] (0 on the floor); the walker's speed over the belt is its world
+    speed plus this."""
+    return float(rig.params["treadmill_speed"]) if rig.params.get("ground") == "treadmill" else 0.0
 
 
 class InitialVelocity:
@@ -112,6 +160,10 @@ def initial_pose(rig: Rig) -> dict[str, float]:
     for j, v in pose.items():
         data.qpos[rig.qpos_adr(j)] = v
     mujoco.mj_kinematics(rig.model, data)
+    if rig.params["contact"] == "gh":  # GH contact points on the foot line, the lowest at the ground
+        sites = [mujoco.mj_name2id(rig.model, mujoco.mjtObj.mjOBJ_SITE, f"l_{c}_pt") for c in ("heel", "ball")]
+        pose["root_z"] = -min(data.site_xpos[s][2] for s in sites)
+        return pose
     lowest = min(data.geom_xpos[mujoco.mj_name2id(rig.model, mujoco.mjtObj.mjOBJ_GEOM, g)][2]
                  - rig.model.geom_size[mujoco.mj_name2id(rig.model, mujoco.mjtObj.mjOBJ_GEOM, g)][0]
                  for g in ("l_heel", "l_ball"))
@@ -119,28 +171,59 @@ def initial_pose(rig: Rig) -> dict[str, float]:
     return pose
 
 
-def fall_check(rig: Rig):
-    hat = rig.body_id("hat")
-    pitch = rig.qpos_adr("root_pitch")
+class FallCheck:
+    """Safety check: the hip below 0.6 m or the trunk past 60°. ``stops``: the fall ends the run;
+    otherwise the first fall time is kept in ``fell_at`` and the run goes on."""
 
-    def check(data: mujoco.MjData) -> str | None:
-        if data.xpos[hat, 2] < 0.6:
-            return f"fell: hip height {data.xpos[hat, 2]:.2f} m < 0.6 m"
-        if abs(data.qpos[pitch]) > math.radians(60):
-            return f"fell: trunk pitch {math.degrees(data.qpos[pitch]):.0f} deg"
-        return None
+    def __init__(self, rig: Rig, stops: bool = True):
+        self.hat, self.pitch, self.stops = rig.body_id("hat"), rig.qpos_adr("root_pitch"), stops
+        self.fell_at: float | None = None
 
-    return check
+    def __call__(self, data: mujoco.MjData) -> str | None:
+        reason = None
+        if data.xpos[self.hat, 2] < 0.6:
+            reason = f"fell: hip height {data.xpos[self.hat, 2]:.2f} m < 0.6 m"
+        elif abs(data.qpos[self.pitch]) > math.radians(60):
+            reason = f"fell: trunk pitch {math.degrees(data.qpos[self.pitch]):.0f} deg"
+        if reason is not None and self.fell_at is None:
+            self.fell_at = float(data.time)
+        return reason if self.stops else None
 
 
-def touchdowns(t: np.ndarray, grf: np.ndarray, threshold: float, debounce: float = 0.1) -> np.ndarray:
+def fall_check(rig: Rig, stops: bool = True) -> FallCheck:
+    return FallCheck(rig, stops)
+
+
+def staged_cost(walk_time: float, duration: float, full: bool, speed: float, effort: float,
+                target_speed: float = 1.3) -> float:
+    """Seed 001 §III-D staged objective as one scalar: walking time first (a run that does not walk
+    the full ``duration`` costs 100 + 10 s⁻¹ × the time it fell short, so falling earlier is always
+    worse and any fall costs more than 100), then, among walkers, 10 s/m × |speed − 1.3 m/s| + effort
+    (mean Σ S² over the 14 muscles), capped below 100."""
+    if not full:
+        return 100.0 + 10.0 * max(duration - walk_time, 0.0)
+    return min(99.0, 10.0 * abs(speed - target_speed) + effort)
+
+
+def foot_grf(trace, side: str) -> np.ndarray:
+    """Vertical GRF of one leg [N] from the trace: the leg's touch sensor or its heel + ball points."""
+    if f"sensors/{side}_grf" in trace:
+        return trace[f"sensors/{side}_grf"]
+    return trace[f"sensors/{side}_heel_grf"] + trace[f"sensors/{side}_ball_grf"]
+
+
+def touchdowns(t: np.ndarray, grf: np.ndarray, threshold: float, min_swing: float = 0.1) -> np.ndarray:
+    """Times where the GRF rises above ``threshold`` after the foot has been unloaded for at least
+    ``min_swing`` seconds (or from the start): contact chatter at toe-off or heel strike, a brief
+    re-contact after lift-off, is not a new touch-down."""
     on = grf > threshold
     rises = np.flatnonzero(on[1:] & ~on[:-1]) + 1
-    out, last = [], -np.inf
+    falls = np.flatnonzero(~on[1:] & on[:-1]) + 1
+    out = []
     for i in rises:
-        if t[i] - last >= debounce:
+        before = falls[falls < i]
+        if before.size == 0 or t[i] - t[before[-1]] >= min_swing:
             out.append(t[i])
-            last = t[i]
     return np.array(out)
 
 
@@ -151,32 +234,51 @@ class GH2010Walker(Experiment):
     description = "Geyer–Herr 2010 reflex walker: 14 virtual muscles, reflexes only, nominal gains"
     duration = 30.0
     params = (
-        Param("gains", "code", "", "nominal gain set: Geyer's released code or SCONE's paper proxy",
-              choices=("code", "paper")),
+        Param("gains", "code", "", "base gain set: Geyer's released code, SCONE's paper proxy, or the CMA-ES "
+              "set found in MuJoCo (models/gh2010_walker/gh2010_walker_cmaes.json)", choices=("code", "paper", "found")),
+        *GAIN_PARAMS,
+        Param("fall_stops", True, "", "a fall ends the run (status safety_stop); false: the fall time is "
+              "recorded and the run goes on (for the optimiser, which scores failed runs flat)"),
         Param("substeps", 4, "", "muscle integration substeps per 1 ms control period (seed 001: 4)", 1, 1000),
         Param("stance_threshold_n", 10.0, "N", "vertical GRF above which a leg is in stance", 0.0, 1000.0),
         Param("initial_speed", 1.3, "m/s", "forward speed of all segments at t = 0 (reference §4.5)", 0.0, 5.0),
     )
 
+    tunable = TUNABLE_GAINS
+    cost_metric = "gh_cost"
+
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         free = rig.params["mount"] == "free"
         return Setup(controller=GH2010Control(p, rig.definition.control_period), initial_qpos=initial_pose(rig),
-                     devices=(InitialVelocity(p["initial_speed"]),) if free else (),
-                     safety=fall_check(rig) if free else None)
+                     devices=(InitialVelocity(p["initial_speed"] - belt_speed(rig)),) if free else (),
+                     safety=self._register_fall(fall_check(rig, p["fall_stops"])) if free else None)
+
+    def _register_fall(self, check: FallCheck) -> FallCheck:
+        self._fall = check  # metrics() of the same run reads its fall time
+        return check
 
     def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
                 baseline: RunResult | None = None) -> dict[str, Any]:
         tr = result.trace
         t = tr.t
-        fell = result.status != "ok"
-        m: dict[str, Any] = {"walk_time_s": float(result.sim_time), "fell": fell,
-                             "full_duration": (not fell) and result.sim_time >= p["duration_s"] - 1e-6}
+        fall = getattr(self, "_fall", None)
+        # walk time: the first fall, else the end of the trace (data.time can be reset by MuJoCo on a
+        # divergence, the trace's last tick cannot)
+        end = float(t[-1]) if t.size else 0.0
+        walk = fall.fell_at if (fall is not None and fall.fell_at is not None) else end
+        fell = result.status != "ok" or (fall is not None and fall.fell_at is not None)
+        full = (not fell) and end >= p["duration_s"] - 2e-3
+        m: dict[str, Any] = {"walk_time_s": float(walk), "fell": fell, "full_duration": full}
         if "true/root_x" in tr:
-            x = tr["true/root_x"]
-            m["distance_m"] = float(x[-1] - x[0])
-            m["mean_speed_m_s"] = float((x[-1] - x[0]) / max(t[-1] - t[0], 1e-9))
-        td = touchdowns(t, tr["sensors/l_grf"], p["stance_threshold_n"])
-        td_r = touchdowns(t, tr["sensors/r_grf"], p["stance_threshold_n"])
+            x, w = tr["true/root_x"], t <= walk
+            m["distance_m"] = float(x[w][-1] - x[0])
+            # speed over the ground surface: on a treadmill the belt speed is added
+            m["mean_speed_m_s"] = float((x[w][-1] - x[0]) / max(t[w][-1] - t[0], 1e-9)) + belt_speed(rig)
+        stim = np.column_stack([tr[f"controller/{k}"] for k in STIM_NAMES])[t <= walk]
+        m["effort"] = float(np.mean(np.sum(stim ** 2, axis=1))) if len(stim) else math.nan
+        m["gh_cost"] = staged_cost(walk, p["duration_s"], full, m.get("mean_speed_m_s", 0.0), m["effort"])
+        td = touchdowns(t, foot_grf(tr, "l"), p["stance_threshold_n"])
+        td_r = touchdowns(t, foot_grf(tr, "r"), p["stance_threshold_n"])
         m["steps"] = int(len(td) + len(td_r))
         late = td[td > 2.0]
         m["stride_time_s"] = float(np.mean(np.diff(late))) if len(late) >= 2 else math.nan
@@ -187,7 +289,7 @@ class GH2010Walker(Experiment):
 
         tr = result.trace
         t = tr.t
-        td = touchdowns(t, tr["sensors/l_grf"], p["stance_threshold_n"])
+        td = touchdowns(t, foot_grf(tr, "l"), p["stance_threshold_n"])
         plt, fig, axes = _figure(len(MUSCLES), 1, (6.0, 10.0))
         grid = np.linspace(0, 100, 101)
         cycles = [(a, b) for a, b in zip(td[:-1], td[1:]) if b - a < 3.0]
@@ -211,7 +313,39 @@ class GH2010Walker(Experiment):
         path = out_dir / "stimulation_per_cycle.png"
         fig.savefig(path, dpi=100)
         plt.close(fig)
-        return [path]
+        return [path, self._plot_traces(result, p, out_dir)]
+
+    @staticmethod
+    def _plot_traces(result: RunResult, p: Mapping[str, Any], out_dir: Path, window: float = 3.0) -> Path:
+        """The last ``window`` seconds (up to the fall or the end): vertical GRF per leg, joint angles
+        (natural convention) and trunk pitch, stance/DS flags, stimulations of both legs."""
+        from leg_testbench.plots import _figure
+
+        tr = result.trace
+        t = tr.t
+        w = t >= t[-1] - window
+        plt, fig, axes = _figure(5, 1, (9.0, 12.0))
+        for s, c in (("l", "tab:blue"), ("r", "tab:red")):
+            axes[0, 0].plot(t[w], foot_grf(tr, s)[w], color=c, lw=0.8, label=f"{s} GRF")
+            for j, ls in (("hip", "-"), ("knee", "--"), ("ankle", ":")):
+                if f"true/{s}_{j}" in tr:
+                    axes[1, 0].plot(t[w], np.degrees(tr[f"true/{s}_{j}"][w]), color=c, ls=ls, lw=0.8, label=f"{s}_{j}")
+            axes[2, 0].plot(t[w], tr[f"controller/stance_{s}"][w] + (0.02 if s == "r" else 0.0), color=c, lw=0.8,
+                            label=f"stance {s}")
+            axes[2, 0].plot(t[w], 0.5 * tr[f"controller/ds_{s}"][w], color=c, ls="--", lw=0.8, label=f"DS {s} (x0.5)")
+            for mname in MUSCLES:
+                axes[3 if s == "l" else 4, 0].plot(t[w], tr[f"controller/stim_{s}_{mname}"][w], lw=0.8, label=mname)
+        if "true/root_pitch" in tr:
+            axes[1, 0].plot(t[w], np.degrees(tr["true/root_pitch"][w]), color="k", lw=0.8, label="trunk pitch")
+        for ax, lab in zip(axes[:, 0], ("GRF z [N]", "angle [deg]", "flags", "S left", "S right")):
+            ax.set_ylabel(lab)
+            ax.legend(fontsize=6, ncol=4, loc="upper left")
+        axes[-1, 0].set_xlabel("time [s]")
+        fig.suptitle(f"GH2010 walker, last {window:.0f} s ({result.status})")
+        path = out_dir / "gait_traces.png"
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        return path
 
 
 EXPERIMENT = GH2010Walker()

@@ -1,7 +1,7 @@
 """``muscle-isokinetic``: seed 002 §5.1/5.3 (Fig. 5.2) isokinetic protocol on the seed-002 leg muscle
 set (Rosenbrock VMR form): hip 0°, knee 45° flexion, the ankle moved between 30° plantarflexion and
 10° dorsiflexion by a sawtooth at 1 Hz; plantarflexors (SOL, GAS) fully excited for the first half
-of the run, then the dorsiflexor (TA). Kinematic (see muscle-isometric; ``--set mount=hanging``).
+of the run, then the dorsiflexor (TA). Kinematic (see muscle-isometric; the rig is hung up by default: ``rig_defaults`` sets ``mount=hanging``).
 
 The seed says "sawtooth"; its figure is not in the extracted text. ``sawtooth_width`` is the rising
 fraction of each period (scipy.signal.sawtooth): 1.0 a ramp from 30° PF to 10° DF with an instant
@@ -36,6 +36,7 @@ class MuscleIsokinetic(Experiment):
     controller = "vmr muscles (kinematic)"
     description = "Seed 002 isokinetic protocol (Fig. 5.2): ankle sawtooth 10° DF–30° PF at 1 Hz, knee 45°"
     duration = 6.0
+    rig_defaults = {"mount": "hanging"}
     params = (
         Param("substeps", 5, "", "Rosenbrock steps per 1 ms control period", 1, 1000),
         Param("frequency_hz", 1.0, "Hz", "sawtooth frequency", 0.05, 10.0),

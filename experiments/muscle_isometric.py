@@ -3,9 +3,10 @@ the seed-002 leg muscle set (VAS, SOL, TA, RF, HAM, GAS; Rosenbrock VMR form, ``
 
 Kinematic, as in the seed: the joint angles are prescribed and are the muscle model's input (MTU
 lengths from constant moment arms); the model's forces and joint torques are the output. The rig's
-left leg is servoed to the same angles for the picture (use ``--set mount=hanging``: the walker's HAT
-is then fixed in the air; on the default free mount the body just falls, which does not change the
-muscle figures, they depend only on the prescribed inputs).
+left leg is servoed to the same angles for the picture. The experiment sets the rig's
+``mount=hanging`` by default (``rig_defaults``: the walker's HAT is fixed in the air); ``--set
+mount=free`` still works, the body then just falls, which does not change the muscle figures, they
+depend only on the prescribed inputs.
 
 Timeline (natural convention: hip/knee flexion and ankle dorsiflexion positive):
 
@@ -122,6 +123,7 @@ class MuscleIsometric(Experiment):
     controller = "vmr muscles (kinematic)"
     description = "Seed 002 isometric protocols (Fig. 3.5, 5.1): step excitations, joints held, VMR muscle set"
     duration = 10.0
+    rig_defaults = {"mount": "hanging"}
     params = (Param("substeps", 5, "", "Rosenbrock steps per 1 ms control period (5: 0.2 ms)", 1, 1000),)
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:

@@ -11,7 +11,7 @@ measure), τ_ref the 0.08 ms run (τ_h linearly interpolated onto its grid). Com
 kernel over the whole 30 s per step size (best of 3), × 16 for the seed's 8 minutes.
 
 The study itself is offline (in metrics); the MuJoCo run replays the same walk kinematically on the
-rig's left leg with the muscles at 0.2 ms (``--set mount=hanging``), for the recording.
+rig's left leg with the muscles at 0.2 ms (hung up: ``rig_defaults`` sets ``mount=hanging``), for the recording.
 Metrics: ``error_pct_at_0_18ms``, ``largest_stable_step_ms`` (largest step whose run stays finite and
 within 100 % error), ``seconds_per_8min_walk_at_0_18ms`` (seed 002 C-MEX: 0.058 s), per-step tables.
 """
@@ -160,6 +160,7 @@ class VMRStepSizeStudy(Experiment):
     controller = "vmr muscles (kinematic)"
     description = "Seed 002 Fig. 3.6/3.7: Rosenbrock muscle accuracy and compute time vs fixed step (30 s walk)"
     duration = 30.0
+    rig_defaults = {"mount": "hanging"}
     params = (
         Param("stride_s", 1.14, "s", "stride time of the repeated Winter gait cycle (estimate)", 0.5, 3.0),
         Param("study_duration_s", 30.0, "s", "simulated walking per step size (seed: 30 s)", 1.0, 600.0),

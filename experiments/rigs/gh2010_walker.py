@@ -1,13 +1,25 @@
 """Geyer & Herr (2010) planar seven-segment human walker (reference ``geyer_herr_2010.md`` §4).
 
 Segments, masses and inertias §4.1; joint soft limits §4.4 (a rig device, as in [MDL] they are part
-of the body, not of the controller); ground contact by MuJoCo (ball and heel spheres; the [MDL]
-spring-damper/stick-slip model of §4.2 is not reproduced, see models/gh2010_walker/README.md).
+of the body, not of the controller). Ground contact (``contact``): ``"gh"`` (default) is the [MDL]
+model of §4.2, a rig device (:class:`GHGroundContact`: nonlinear spring-damper normal force and
+stick-slip friction at the ball and heel points, applied through world-frame actuators); ``"mujoco"``
+is MuJoCo's soft contact on ball and heel spheres. In mujoco 4.0.1 a sphere that slides on a plane
+hops (its normal force jumps between 0 and several m g while sliding at >= 0.1 m/s), so every foot
+that lands with some slip chatters in and out of contact, and the GRF-based stance detection and
+load signals chatter with it; see models/gh2010_walker/README.md.
+
+Leg load λ (§3.2, §4.3): the GH pressure sheet is not modelled; the experiment uses the port the
+reference allows, the leg's vertical GRF / (m_HAT g). (A MuJoCo ``force`` sensor at the hip would not
+see the GH ground forces: they enter as actuator generalized forces, which ``cfrc_int`` omits.)
 
 Convention: MJCF joints are natural (hip and knee flexion > 0, ankle dorsiflexion > 0, 0 upright,
 foot at right angles). Geyer–Herr inner angles: φ_ankle = π/2 − q_ankle, φ_knee = π − q_knee,
 φ_hip = π − q_hip; a GH torque (positive increases φ) is τ_MJ = −τ_GH. :func:`to_gh` / :data:`GH_SIGN`
 are the one place that converts. Trunk pitch θ (forward lean > 0) is the root hinge angle.
+
+``ground="treadmill"`` adds the common treadmill (single belt, default belt speed 1.3 m/s); the GH
+ground forces then act between the feet and the belt (their actuators' refsite is on the belt).
 
 ``mount="hanging"`` removes the root joints and hangs the HAT 0.5 m above the floor: a fixed-base leg
 rig for the kinematic muscle protocols (muscle-isometric, muscle-isokinetic, vmr-step-size-study).
@@ -21,9 +33,12 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numba import njit
 
+from leg_testbench.errors import BadInput
 from leg_testbench.rig import Param, RigDefinition, spec_element
 from leg_testbench.sensing import Encoder, ForceSensor
+from leg_testbench.treadmill import Treadmill, add_treadmill
 
 JOINTS = ("l_ankle", "l_knee", "l_hip", "r_ankle", "r_knee", "r_hip")  # GH controller order
 GH_OFFSET = np.array([math.pi / 2, math.pi, math.pi] * 2)
@@ -44,18 +59,57 @@ def from_gh(phi: np.ndarray) -> np.ndarray:
 PARAMS = (
     Param("mount", "free", "", "'free': planar walker on the floor; 'hanging': HAT fixed 0.5 m above it",
           choices=("free", "hanging")),
+    Param("ground", "floor", "", "'floor': level ground; 'treadmill': the common treadmill (single belt, "
+          "contact=gh only)", choices=("floor", "treadmill")),
+    Param("treadmill_speed", 1.3, "m/s", "belt speed (ground=treadmill; GH2010's walking speed)", 0.0, 3.0),
     Param("soft_limits", True, "", "Geyer–Herr soft joint limits (reference §4.4)"),
     Param("ground_friction", 0.8, "", "foot-ground sliding friction (reference §4.2: μ_slide 0.8, μ_stick 0.9)",
           0.05, 3.0),
-    Param("contact_timeconst", 0.005, "s", "MuJoCo solref time constant of the foot contacts (estimate)",
-          0.001, 0.1),
+    Param("contact", "gh", "", "'gh': reference §4.2 spring-damper/stick-slip ground model (device); "
+          "'mujoco': MuJoCo soft contact on ball/heel spheres", choices=("gh", "mujoco")),
+    Param("contact_timeconst", 0.005, "s", "MuJoCo solref time constant of the foot contacts (contact=mujoco; "
+          "estimate)", 0.001, 0.1),
     Param("encoder_counts", 1_000_000, "1/rev", "joint and trunk-pitch encoder resolution (near-ideal; GH "
           "senses exactly)", 16, 10**9),
     Param("velocity_cutoff_hz", 500.0, "Hz", "encoder velocity low-pass (estimate)", 1.0, 1e5),
 )
 
 
+CONTACT_POINTS = ("l_heel", "l_ball", "r_heel", "r_ball")
+GRF_ACTUATORS = tuple(f"{c}_f{ax}" for c in CONTACT_POINTS for ax in "xz")
+
+
 def edit_spec(spec: mujoco.MjSpec, p: Mapping[str, Any]) -> None:
+    ref = "ground_ref"
+    if p["ground"] == "treadmill":
+        if p["contact"] != "gh":
+            raise BadInput("ground=treadmill needs contact=gh (the GH ground forces act on the belt)")
+        add_treadmill(spec, length=3.0)
+        spec_element(spec, "body", "belt").add_site(name="belt_ref", pos=[0.0, 0.0, 0.0], size=[0.005] * 3)
+        ref = "belt_ref"  # the actuators' reaction acts on the belt, their velocity is relative to it
+    if p["contact"] == "gh":
+        # MuJoCo contacts off for the feet; the GH ground forces enter through world-frame actuators at
+        # each contact point (force x, force z; site transmission with the world site as refsite, so
+        # the actuator velocity is the point's world velocity and the implicit integrator can treat the
+        # contact damping implicitly, see GHGroundContact).
+        for c in CONTACT_POINTS:
+            g = spec_element(spec, "geom", c)
+            g.contype = 0
+            g.conaffinity = 0
+            for ax, gear in (("x", [1, 0, 0, 0, 0, 0]), ("z", [0, 0, 1, 0, 0, 0])):
+                a = spec.add_actuator()
+                a.name = f"{c}_f{ax}"
+                a.trntype = mujoco.mjtTrn.mjTRN_SITE
+                a.target = f"{c}_pt"
+                a.refsite = ref
+                a.gear = gear
+                a.ctrllimited = 0
+                a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+                sen = spec.add_sensor()
+                sen.name = f"{c}_f{ax}"
+                sen.type = mujoco.mjtSensor.mjSENS_ACTUATORFRC
+                sen.objtype = mujoco.mjtObj.mjOBJ_ACTUATOR
+                sen.name, sen.objname = f"{c}_f{ax}", f"{c}_f{ax}"
     if p["mount"] == "hanging":
         for name in ("root_x", "root_z", "root_pitch"):
             spec.delete(spec_element(spec, "joint", name))
@@ -73,8 +127,37 @@ def sensors(p: Mapping[str, Any]) -> tuple:
     out = [Encoder(j, j, n, velocity=f"{j}_velocity", velocity_cutoff_hz=fc) for j in JOINTS]
     if p["mount"] == "free":
         out.append(Encoder("trunk_pitch", "root_pitch", n, velocity="trunk_pitch_velocity", velocity_cutoff_hz=fc))
-    out += [ForceSensor("l_grf", "l_touch"), ForceSensor("r_grf", "r_touch")]
+    if p["contact"] == "gh":  # per contact point; GH2010Control sums heel + ball
+        out += [ForceSensor(f"{c}_grf", f"{c}_fz") for c in CONTACT_POINTS]
+    else:
+        out += [ForceSensor("l_grf", "l_touch"), ForceSensor("r_grf", "r_touch")]
     return tuple(out)
+
+
+
+@njit(cache=True)
+def _soft_limits(qadr, dofs, lo, hi, c, w, qpos, qvel, qfrc, damping):
+    """SoftJointLimits.control per joint (same arithmetic as the numpy form of torque_gh)."""
+    for k in range(qadr.shape[0]):
+        phi = GH_OFFSET[k] + GH_SIGN * qpos[qadr[k]]
+        dphi = GH_SIGN * qvel[dofs[k]]
+        a = phi - hi[k] if (phi > hi[k] and dphi > -w) else 0.0
+        b = phi - lo[k] if (phi < lo[k] and dphi < w) else 0.0
+        e = a + b
+        qfrc[dofs[k]] = GH_SIGN * (-c * e)
+        damping[dofs[k]] = c * abs(e) / w
+
+
+@njit(cache=True)
+def _contact_actuators(act, force, dfdv, vel, ctrl, bias):
+    """GHGroundContact.control's writes: ctrl = F − b ẋ and the affine bias b per point actuator."""
+    for i in range(force.shape[0]):
+        ax, az = act[2 * i], act[2 * i + 1]
+        bx, bz = dfdv[i, 0], dfdv[i, 1]
+        ctrl[ax] = force[i, 0] - bx * vel[i, 0]
+        ctrl[az] = force[i, 1] - bz * vel[i, 1]
+        bias[ax, 2] = bx
+        bias[az, 2] = bz
 
 
 class SoftJointLimits:
@@ -92,10 +175,11 @@ class SoftJointLimits:
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in JOINTS]
-        self._qpos = np.array([model.jnt_qposadr[i] for i in ids])
-        self._dofs = np.array([model.jnt_dofadr[i] for i in ids])
+        self._qpos = np.array([model.jnt_qposadr[i] for i in ids], dtype=np.int64)
+        self._dofs = np.array([model.jnt_dofadr[i] for i in ids], dtype=np.int64)
         self._lo = np.array([self.limits[j[2:]][0] or -np.inf for j in JOINTS])
         self._hi = np.array([self.limits[j[2:]][1] or np.inf for j in JOINTS])
+        model.dof_damping[self._dofs] = 0.0
 
     def torque_gh(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
         c, w = self.c, self.w_max
@@ -104,13 +188,122 @@ class SoftJointLimits:
         return up + lo
 
     def control(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        phi = GH_OFFSET + GH_SIGN * data.qpos[self._qpos]
-        dphi = GH_SIGN * data.qvel[self._dofs]
-        data.qfrc_applied[self._dofs] = GH_SIGN * self.torque_gh(phi, dphi)
+        """M = −c e − (c|e|/ω_max) φ̇ with e the excess over the limit: the spring part goes to
+        qfrc_applied, the damping part (c|e|/ω_max ≈ 985 N m s/rad per rad of excess, far too stiff for
+        an explicit force on a 0.005 kg m² foot at 0.5 ms) to ``dof_damping``, which MuJoCo's
+        implicitfast integrator treats implicitly. Same torque as :meth:`torque_gh`."""
+        _soft_limits(self._qpos, self._dofs, self._lo, self._hi, self.c, self.w_max, data.qpos, data.qvel,
+                     data.qfrc_applied, model.dof_damping)
+
+
+class GHGroundContact:
+    """Reference §4.2 ([MECH] §4, [MDL] "Ball/Heel Contact", "Ground Friction Model") at the four
+    points ball/heel × left/right (sites on the foot line), ground at z = ``ground_z``:
+
+    * normal: F_z = −k_y Δz (1 − ż/v_y,max) while Δz ≤ 0 and ż < v_y,max, else 0;
+      k_y = m g / 0.01 m, v_y,max = 0.03 m/s.
+    * stiction: F_x = −k_x Δx (1 + sgn(Δx) ẋ/v_x,max), Δx = x − x_anchor, k_x = m g / 0.1 m,
+      v_x,max = 0.03 m/s, zero while F_z ≤ 0; stick → slide when |F_x| > μ_stick F_z (0.9).
+    * sliding: F_x = −sgn(ẋ) μ_slide F_z (0.8); slide → stick when |ẋ| < 0.01 m/s, anchoring at x.
+    * the first step after touch-down slides; losing contact resets the friction state.
+
+    x and ẋ are relative to the ground surface: the floor, or the belt of ``treadmill`` (unwrapped
+    travel and speed; the actuators' refsite is then on the belt, so their reaction loads the belt). Each point's force goes to its two world-frame actuators (``GRF_ACTUATORS``),
+    so ``actuator_force`` is the GRF the sensors read. Called at every physics step.
+    """
+
+    def __init__(self, m_total: float = M_TOTAL, g: float = 9.81, mu_stick: float = 0.9, mu_slide: float = 0.8,
+                 ground_z: float = 0.0, treadmill: Treadmill | None = None):
+        self.k_y, self.k_x = m_total * g / 0.01, m_total * g / 0.1
+        self.vy_max = self.vx_max = 0.03
+        self.v_limit = 0.01
+        self.mu_stick, self.mu_slide = mu_stick, mu_slide
+        self.ground_z = ground_z
+        self.treadmill = treadmill  # None: the floor; else the belt surface is the ground
+        self.contact = np.zeros(4, dtype=bool)
+        self.stick = np.zeros(4, dtype=bool)
+        self.anchor = np.zeros(4)
+        self.force = np.zeros((4, 2))  # (F_x, F_z) per point, world frame
+        self.vel = np.zeros((4, 2))  # the points' (ẋ, ż) [m/s] (world; ẋ not relative to the ground)
+        self.dfdv = np.zeros((4, 2))  # dF_x/dẋ, dF_z/dż
+        self.xd_prev = np.zeros(4)  # sliding speed at the previous step (0: not sliding)
+        self._v = np.zeros(6)
+
+    @staticmethod
+    def owned_actuators(model: mujoco.MjModel) -> tuple[int, ...]:
+        return tuple(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in GRF_ACTUATORS)
+
+    def reset(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        sid = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, n)
+        self._pts = [sid(f"{c}_pt") for c in CONTACT_POINTS]
+        self._act = np.array(self.owned_actuators(model), dtype=np.int64)
+        self.contact[:] = False
+        self.stick[:] = False
+        self.anchor[:] = 0.0
+        self.force[:] = 0.0
+        self.vel[:] = 0.0
+        self.dfdv[:] = 0.0
+        self.xd_prev[:] = 0.0
+
+    def point_forces(self, data: mujoco.MjData, model: mujoco.MjModel) -> None:
+        v = self._v
+        tm = self.treadmill
+        vg, xg = (-tm.belt_speed(data), -tm.belt_travel(data)) if tm is not None else (0.0, 0.0)
+        for i, s in enumerate(self._pts):
+            x, z = data.site_xpos[s, 0] - xg, data.site_xpos[s, 2] - self.ground_z
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, s, v, 0)
+            self.vel[i, 0], self.vel[i, 1] = v[3] - vg, v[5]
+            if z > 0.0:
+                self.contact[i] = self.stick[i] = False
+                self.force[i] = 0.0
+                self.dfdv[i] = 0.0
+                self.xd_prev[i] = 0.0
+                continue
+            xd, zd = v[3] - vg, v[5]
+            if zd < self.vy_max:
+                fz, dz = -self.k_y * z * (1.0 - zd / self.vy_max), self.k_y * z / self.vy_max
+            else:
+                fz, dz = 0.0, 0.0
+            if not self.contact[i]:  # touch-down: a sliding step first
+                self.contact[i], self.stick[i] = True, False
+            fx = dx_ = 0.0
+            if self.stick[i]:
+                dx = x - self.anchor[i]
+                if fz > 0.0:
+                    fx = -self.k_x * dx * (1.0 + math.copysign(1.0, dx) * xd / self.vx_max)
+                    dx_ = -self.k_x * abs(dx) / self.vx_max
+                if abs(fx) > self.mu_stick * abs(fz):
+                    self.stick[i] = False
+            if not self.stick[i]:
+                fx = -math.copysign(self.mu_slide * fz, xd) if xd != 0.0 else 0.0
+                dx_ = 0.0
+                # slide -> stick, anchored here, when |ẋ| < v_limit or ẋ crossed zero since the last
+                # step (the zero crossing a variable-step solver would stop at; with an explicit
+                # friction force the light foot's ẋ otherwise overshoots v_limit at every step)
+                if abs(xd) < self.v_limit or (self.xd_prev[i] != 0.0 and xd * self.xd_prev[i] < 0.0):
+                    self.stick[i] = True
+                    self.anchor[i] = x
+            self.dfdv[i, 0], self.dfdv[i, 1] = dx_, dz
+            self.xd_prev[i] = xd if not self.stick[i] else 0.0
+            self.force[i, 0], self.force[i, 1] = fx, fz
+
+    def control(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Force = ctrl + b ẋ (affine bias): b is the force's velocity derivative at the current state,
+        ctrl = F − b ẋ, so MuJoCo applies exactly F now, and implicitfast integrates the (very stiff:
+        k_y|Δz|/v_y,max ≈ 26 kN s/m at 1 cm) contact damping implicitly."""
+        self.point_forces(data, model)
+        _contact_actuators(self._act, self.force, self.dfdv, self.vel, data.ctrl, model.actuator_biasprm)
 
 
 def devices(p: Mapping[str, Any]) -> tuple:
-    return (SoftJointLimits(),) if p["soft_limits"] else ()
+    out = (SoftJointLimits(),) if p["soft_limits"] else ()
+    tm = None
+    if p["ground"] == "treadmill":
+        tm = Treadmill(p["treadmill_speed"])
+        out += (tm,)
+    if p["contact"] == "gh":
+        out += (GHGroundContact(mu_slide=p["ground_friction"], mu_stick=p["ground_friction"] + 0.1, treadmill=tm),)
+    return out
 
 
 def constants(p: Mapping[str, Any]) -> dict[str, float]:

@@ -3,7 +3,10 @@
      Segments (reference geyer_herr_2010.md §4.1): HAT, thighs, shanks, feet. Root: slide x, slide z,
      hinge pitch (planar). Joints are natural: hip and knee flexion positive, ankle dorsiflexion
      positive, 0 = upright with the foot at right angles; experiments.rigs.gh2010_walker.to_gh converts
-     to Geyer-Herr inner angles. Only the ball and heel spheres touch the ground. -->
+     to Geyer-Herr inner angles. With contact="mujoco" only the ball and heel spheres touch the ground;
+     with contact="gh" (default) the rig's GHGroundContact device applies reference §4.2's
+     spring-damper/stick-slip forces at the ball and heel points (sites *_ball_pt, *_heel_pt on the
+     foot line) through the world-frame actuators edit_spec adds. -->
 <mujoco model="gh2010_walker">
   <compiler angle="radian" autolimits="true"/>
 
@@ -17,6 +20,7 @@
   </default>
 
   <worldbody>
+    <site name="ground_ref" pos="0 0 0" size="0.005"/>
     <body name="hat" pos="0 0 1.02">
       <joint name="root_x" type="slide" axis="1 0 0"/>
       <joint name="root_z" type="slide" axis="0 0 1"/>
@@ -39,6 +43,9 @@
             <geom name="l_foot" type="capsule" fromto="-0.04 0 0 0.16 0 0" size="0.015" rgba="0.35 0.55 0.8 1"/>
             <geom name="l_heel" class="contact" pos="-0.04 0 0"/>
             <geom name="l_ball" class="contact" pos="0.16 0 0"/>
+            <site name="l_heel_pt" pos="-0.04 0 0" size="0.005"/>
+            <site name="l_ball_pt" pos="0.16 0 0" size="0.005"/>
+            <site name="l_foot_ref" pos="0 0 0" size="0.005"/>
             <site name="l_sole" type="box" pos="0.06 0 -0.01" size="0.14 0.05 0.04" rgba="0 0 0 0"/>
           </body>
         </body>
@@ -57,6 +64,9 @@
             <geom name="r_foot" type="capsule" fromto="-0.04 0 0 0.16 0 0" size="0.015" rgba="0.8 0.45 0.35 1"/>
             <geom name="r_heel" class="contact" pos="-0.04 0 0"/>
             <geom name="r_ball" class="contact" pos="0.16 0 0"/>
+            <site name="r_heel_pt" pos="-0.04 0 0" size="0.005"/>
+            <site name="r_ball_pt" pos="0.16 0 0" size="0.005"/>
+            <site name="r_foot_ref" pos="0 0 0" size="0.005"/>
             <site name="r_sole" type="box" pos="0.06 0 -0.01" size="0.14 0.05 0.04" rgba="0 0 0 0"/>
           </body>
         </body>

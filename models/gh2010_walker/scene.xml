@@ -1,4 +1,5 @@
-<!-- The GH2010 walker on level ground (default) next to the common treadmill (unused by default). -->
+<!-- The GH2010 walker on level ground. The rig's ground=treadmill adds the common treadmill
+     (leg_testbench.treadmill.add_treadmill) in edit_spec. -->
 <mujoco model="gh2010_walker scene">
   <include file="gh2010_walker.xml"/>
 

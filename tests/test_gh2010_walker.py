@@ -1,0 +1,187 @@
+"""GH2010 walker rig and experiment: the reference §4.2 ground model, §4.4 soft limits, the staged cost,
+the gain routes, and the muscle experiments' hanging mount (Experiment.rig_defaults)."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from controllers.reflex_geyer_herr import GHReflexParams
+from experiments.gh2010_walker import EXPERIMENT as WALKER
+from experiments.gh2010_walker import FOUND_FILE, TUNABLE_GAINS, reflex_params, staged_cost
+from experiments.rigs.gh2010_walker import GH_SIGN, GHGroundContact, SoftJointLimits
+from leg_testbench.experiment import prepare
+
+
+@pytest.fixture(scope="module")
+def walker():
+    return prepare(WALKER, {}, 0, 1.0)
+
+
+@pytest.mark.parametrize("name", ["muscle-isometric", "muscle-isokinetic", "vmr-step-size-study"])
+def test_muscle_experiments_hang_the_walker_by_default(name):
+    from experiments import get_experiment
+
+    exp = get_experiment(name)
+    assert prepare(exp, {}, 0, 0.01).rig.params["mount"] == "hanging"
+    assert prepare(exp, {"mount": "free"}, 0, 0.01).rig.params["mount"] == "free"  # the user's --set wins
+
+
+def _place(walker, z_point: float, vx: float = 0.0, vz: float = 0.0):
+    """Walker in its initial pose, lowered so the left heel point is at z_point, moving at (vx, vz)."""
+    rig = walker.rig
+    m, d = rig.model, rig.data
+    rig.reset(walker.setup.initial_qpos)
+    heel = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "l_heel_pt")
+    d.qpos[rig.qpos_adr("root_z")] += z_point - d.site_xpos[heel, 2]
+    d.qvel[:] = 0.0
+    d.qvel[m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "root_x")]] = vx
+    d.qvel[m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "root_z")]] = vz
+    mujoco.mj_forward(m, d)
+    c = GHGroundContact()
+    c.reset(m, d)
+    return c, m, d
+
+
+def test_gh_contact_normal_force_is_the_reference_spring_damper(walker):
+    k_y = 80 * 9.81 / 0.01
+    c, m, d = _place(walker, -0.004)
+    c.point_forces(d, m)
+    assert c.force[0, 1] == pytest.approx(k_y * 0.004, rel=1e-9)  # at rest: -k_y Δz
+    c, m, d = _place(walker, -0.004, vz=-0.015)
+    c.point_forces(d, m)
+    assert c.force[0, 1] == pytest.approx(k_y * 0.004 * 1.5, rel=1e-6)  # (1 - ż/v_max), v_max = 0.03
+    c, m, d = _place(walker, -0.004, vz=0.04)  # leaving faster than v_max: no force
+    c.point_forces(d, m)
+    assert c.force[0, 1] == 0.0
+    c, m, d = _place(walker, 0.001)
+    c.point_forces(d, m)
+    assert not c.contact[0] and c.force[0, 1] == 0.0
+
+
+def test_gh_contact_touchdown_slides_then_sticks_and_slips_past_mu_stick(walker):
+    c, m, d = _place(walker, -0.004, vx=0.5)
+    c.point_forces(d, m)  # touch-down step slides: F_x = -sgn(ẋ) μ_slide F_z
+    assert not c.stick[0]
+    assert c.force[0, 0] == pytest.approx(-0.8 * c.force[0, 1], rel=1e-6)
+    c, m, d = _place(walker, -0.004, vx=0.005)  # |ẋ| < 1 cm/s: sticks, anchored here
+    c.point_forces(d, m)
+    assert c.stick[0]
+    heel = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "l_heel_pt")
+    assert c.anchor[0] == pytest.approx(d.site_xpos[heel, 0])
+    c.anchor[0] -= 0.002  # 2 mm from the anchor, at rest: F_x = -k_x Δx (k_x = m g / 0.1 m)
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(m, d)
+    c.point_forces(d, m)
+    assert c.stick[0] and c.force[0, 0] == pytest.approx(-80 * 9.81 / 0.1 * 0.002, rel=1e-6)
+    c.anchor[0] -= 0.05  # |F_x| would exceed μ_stick F_z: this step slides (force μ_slide F_z, not
+    c.point_forces(d, m)  # k_x Δx), and at rest it re-sticks at once, anchored where it is
+    assert abs(c.force[0, 0]) <= 0.8 * c.force[0, 1] + 1e-9
+    assert c.anchor[0] == pytest.approx(d.site_xpos[heel, 0])
+
+
+def test_soft_limit_damping_enters_implicitly_with_the_reference_torque(walker):
+    m, d = walker.rig.model, walker.rig.data
+    walker.rig.reset(walker.setup.initial_qpos)
+    lim = SoftJointLimits()
+    lim.reset(m, d)
+    knee = walker.rig.qpos_adr("l_knee")
+    d.qpos[knee] = -math.radians(10)  # GH knee 190°: 15° past the 175° stop
+    dof = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "l_knee")]
+    d.qvel[dof] = -0.3  # still hyperextending
+    lim.control(m, d)
+    total = d.qfrc_applied[dof] - m.dof_damping[dof] * d.qvel[dof]
+    phi = np.array([math.pi / 2, math.pi + math.radians(10), math.pi] * 2)
+    dphi = np.zeros(6)
+    dphi[1] = 0.3
+    expected = GH_SIGN * lim.torque_gh(phi, dphi)[1]
+    assert total == pytest.approx(expected, rel=1e-9)
+    assert expected > 0  # pushes the knee back into flexion (natural convention: flexion > 0)
+    m.dof_damping[:] = 0.0
+
+
+def test_staged_cost_ranks_any_fall_behind_any_walker():
+    falls = [staged_cost(w, 15.0, False, 1.3, 0.5) for w in (0.5, 5.0, 14.9)]
+    assert falls[0] > falls[1] > falls[2] > 100.0
+    walkers = [staged_cost(15.0, 15.0, True, v, e) for v, e in ((1.3, 0.5), (0.2, 14.0), (5.0, 14.0))]
+    assert max(walkers) < 100.0 and walkers[0] == pytest.approx(0.5)
+
+
+def test_gain_routes():
+    code = GHReflexParams()
+    p = {"gains": "paper", **{k: getattr(code, k) for k in TUNABLE_GAINS}}
+    assert reflex_params(p) == GHReflexParams.variant("paper")
+    assert reflex_params({**p, "G_VAS": 1.5}).G_VAS == 1.5  # an explicitly set gain wins over the base set
+    assert set(WALKER.tunable) == set(TUNABLE_GAINS) and WALKER.cost_metric == "gh_cost"
+    for k, (lo, hi) in TUNABLE_GAINS.items():
+        assert lo <= getattr(code, k) <= hi, k  # bounds around the nominal set
+    if FOUND_FILE.exists():
+        found = reflex_params({"gains": "found", **{k: getattr(code, k) for k in TUNABLE_GAINS}})
+        assert found != code
+
+
+def test_fused_sensor_tick_equals_the_python_step():
+    """GeyerHerrController.step_sensors (one numba call from the sensor vector) = step(), bit for bit."""
+    from controllers.reflex_geyer_herr import GeyerHerrController
+
+    rng = np.random.default_rng(3)
+    a, b = GeyerHerrController(), GeyerHerrController()
+    offset = np.array([math.pi / 2, math.pi, math.pi] * 2)
+    q0 = np.radians([5.0, 5.0, 5.0, 0.0, 5.0, 40.0])
+    a.reset(offset - q0)
+    b.reset(offset - q0)
+    # sensor vector: 6 angles, 6 rates, pitch, pitch rate, l heel, l ball, r heel, r ball
+    layout = np.array([0, 1, 2, 3, 4, 5, 7, 10, 12, 13, 14, 15, 16, 17], dtype=np.int64)
+    phi, cmd = np.zeros(6), np.zeros(6)
+    for k in range(300):
+        v = np.concatenate([q0 + 0.2 * np.sin(0.01 * k + np.arange(6)), rng.normal(0, 1, 6), [0.1, -0.2],
+                            np.maximum(rng.normal(300, 300, 4), 0.0)])
+        b.step_sensors(layout, -1.0, offset, v, phi, cmd)
+        ang = (v[:6] * -1.0) + offset
+        tq = a.step(ang, (-1.0 * v[7], -1.0 * v[10]), (0 + v[14] + v[15], 0 + v[16] + v[17]), v[12], v[13])
+        assert np.array_equal(phi, ang)
+        assert np.array_equal(cmd, -1.0 * tq)
+    assert np.array_equal(a.reflex.stim, b.reflex.stim) and np.array_equal(a.muscles.lce, b.muscles.lce)
+
+
+def test_touchdowns_ignore_contact_chatter():
+    from experiments.gh2010_walker import touchdowns
+
+    t = np.arange(0, 3.0, 0.001)
+    grf = np.zeros_like(t)
+    for t0 in (0.2, 1.4):  # stances of 0.7 s with chatter at both ends, swing 0.5 s
+        w = (t >= t0) & (t < t0 + 0.7)
+        grf[w] = 600.0
+        for c in (t0 + 0.003, t0 + 0.006, t0 + 0.69, t0 + 0.705):  # 1 ms drop-outs / a tap after lift-off
+            grf[np.abs(t - c) < 0.0005] = 0.0 if c < t0 + 0.7 else 50.0
+    td = touchdowns(t, grf, 10.0)
+    assert np.allclose(td, [0.2, 1.4], atol=1.5e-3)
+
+
+def test_gh_contact_on_the_treadmill_is_relative_to_the_belt():
+    """A foot at rest in the world on a belt running at 1.3 m/s slips forward relative to the belt:
+    the belt drags it towards −x (F_x = −μ_slide F_z), and the reaction loads the belt."""
+    pr = prepare(WALKER, {"ground": "treadmill"}, 0, 0.01)
+    m, d = pr.rig.model, pr.rig.data
+    devices = {type(x).__name__: x for x in pr.rig.devices}
+    tm, c = devices["Treadmill"], devices["GHGroundContact"]
+    pr.rig.reset(pr.setup.initial_qpos)
+    heel = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "l_heel_pt")
+    d.qpos[pr.rig.qpos_adr("root_z")] -= d.site_xpos[heel, 2] + 0.004
+    mujoco.mj_forward(m, d)
+    tm.reset(m, d)  # belt at speed
+    mujoco.mj_forward(m, d)
+    c.reset(m, d)
+    c.control(m, d)
+    assert c.vel[0, 0] == pytest.approx(1.3, rel=1e-6)  # relative slip speed
+    assert c.force[0, 1] == pytest.approx(80 * 9.81 / 0.01 * 0.004, rel=1e-6)
+    assert c.force[0, 0] == pytest.approx(-0.8 * c.force[0, 1], rel=1e-9)
+    mujoco.mj_forward(m, d)
+    belt_dof = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "belt")]
+    ax = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "l_heel_fx")
+    moment = np.zeros(m.nv)
+    mujoco.mju_sparse2dense(moment.reshape(1, -1), d.actuator_moment[d.moment_rowadr[ax]:][:d.moment_rownnz[ax]],
+                            d.moment_rownnz[ax:ax + 1], d.moment_rowadr[ax:ax + 1] * 0,
+                            d.moment_colind[d.moment_rowadr[ax]:][:d.moment_rownnz[ax]])
+    assert moment[belt_dof] == pytest.approx(-1.0)  # the x force acts on the belt with the opposite sign
