@@ -32,7 +32,7 @@ from leg_testbench.sim import RunResult, Runner
 
 from .hip_robot_control import (CONTROL_PARAMS, M_TO_RAD, N_FOURIER, REFERENCE_PARAMS, HipRobotController,
                                 ReferenceTable, build_reference, reference_cycle)
-from .rigs.hip_robot import safety_check
+from .rigs.hip_robot import SoleContactProbe, safety_check
 
 PROTOCOL_PARAMS = (
     Param("calibrate_centre", True, "", "lower the centre of oscillation until peak GRF matches the reference (§3.5)"),
@@ -54,13 +54,15 @@ def initial_pose(table: ReferenceTable) -> dict[str, float]:
             "knee": float(max(table.cycle.knee(table.tau[0]), 0.0))}
 
 
-def run_once(rig: Rig, p: Mapping[str, Any], cycle, duration: float, seed: int) -> tuple[RunResult, ReferenceTable]:
+def run_once(rig: Rig, p: Mapping[str, Any], cycle, duration: float, seed: int,
+             probes: tuple = ()) -> tuple[RunResult, ReferenceTable]:
     """One unrecorded run (calibration), with the same controller, devices and safety as the experiment."""
     period = rig.definition.control_period
     table = build_reference(cycle, p, duration, period)
     controller = HipRobotController(table, p, period)
     sensors = SensorSuite(rig.model, rig.sensor_specs, period, seed=seed)
-    runner = Runner(rig, controller, sensors=sensors, devices=rig.devices, safety=safety_check(rig.model, rig.params))
+    runner = Runner(rig, controller, sensors=sensors, devices=rig.devices, safety=safety_check(rig.model, rig.params),
+                    probes=probes)
     return runner.run(duration, initial_pose(table)), table
 
 
@@ -112,6 +114,53 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
 
 
+CONTACT_N = 20.0  # a keel is loaded above this normal force [N] (the gait-event threshold)
+
+
+def roll_over_events(heel: np.ndarray, fore: np.ndarray, t: np.ndarray, threshold: float = CONTACT_N):
+    """Per stance (a run of samples with heel + forefoot contact above ``threshold``, ignoring
+    gaps under 30 ms): times of first heel and first forefoot loading, and of the last heel and
+    last forefoot loading [s]; NaN where a keel never loads in that stance."""
+    on = (heel + fore) > threshold
+    idx = np.flatnonzero(on)
+    if not idx.size:
+        return []
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    breaks = np.flatnonzero(np.diff(idx) > max(1, int(0.03 / dt)))
+    out = []
+    for run in np.split(idx, breaks + 1):
+        sl = slice(run[0], run[-1] + 1)
+        h, f, tt = heel[sl] > threshold, fore[sl] > threshold, t[sl]
+        first = lambda x: float(tt[np.argmax(x)]) if x.any() else math.nan  # noqa: E731
+        last = lambda x: float(tt[len(x) - 1 - np.argmax(x[::-1])]) if x.any() else math.nan  # noqa: E731
+        out.append({"start": float(tt[0]), "end": float(tt[-1]), "heel_on": first(h), "fore_on": first(f),
+                    "heel_off": last(h), "fore_off": last(f)})
+    return out
+
+
+def roll_over_metrics(result: RunResult, table: ReferenceTable, analysed, windows) -> dict[str, Any]:
+    """Heel strike and toe-off from the sole contact probe, over the analysed strides: the share of
+    stances whose heel loads before the forefoot (heel strike) and whose heel unloads before the
+    forefoot (toe-off from the forefoot), and the heel strike's timing in the cycle."""
+    tr = result.trace
+    if "probes/heel_contact" not in tr or not analysed:
+        return {}
+    keep = np.any([windows[n] for n in analysed], axis=0)
+    t = tr.t[keep]
+    stances = roll_over_events(tr["probes/heel_contact"][keep], tr["probes/forefoot_contact"][keep], t)
+    stances = [s for s in stances if s["end"] - s["start"] > 0.1]
+    if not stances:
+        return {"stances": 0}
+    heel_first = [s["heel_on"] < s["fore_on"] for s in stances]
+    toe_last = [s["heel_off"] < s["fore_off"] for s in stances]
+    tau = np.interp([s["start"] for s in stances], table.t, table.tau)
+    return {"stances": len(stances), "heel_strike_first_pct": 100.0 * float(np.mean(heel_first)),
+            "toe_off_from_forefoot_pct": 100.0 * float(np.mean(toe_last)),
+            # signed: -2 % is 2 % of the cycle before the reference heel strike
+            "initial_contact_phase_pct": 100.0 * float(np.mean(np.mod(tau / table.cycle.period + 0.5, 1.0) - 0.5)),
+            "peak_heel_contact_n": float(np.max(tr["probes/heel_contact"][keep]))}
+
+
 def grf_metrics(result: RunResult, table: ReferenceTable, p: Mapping[str, Any]) -> dict[str, Any]:
     """Eq. 4.5 per stride over the reference stance window, and the tracking metrics."""
     tr = result.trace
@@ -148,6 +197,7 @@ def grf_metrics(result: RunResult, table: ReferenceTable, p: Mapping[str, Any]) 
     m["reference_stance_knee_flexion_rad"] = float(np.max(cycle.knee(grid[grid < cycle.toe_off])))
     m["reference_peak_grf_n"] = float(np.max(cycle.shank_force(grid)))
     m["reference_stance_fraction"] = cycle.stance_fraction
+    m.update(roll_over_metrics(result, table, analysed, windows))
     m["vertical_amp_saturated_pct"] = 100.0 * float(np.mean(np.abs(tr["commands/vertical_amp"]) >= 10.0))
     m["rotary_amp_saturated_pct"] = 100.0 * float(np.mean(np.abs(tr["commands/rotary_amp"]) >= 10.0))
     return m
@@ -175,7 +225,7 @@ class HipRobotTracking(Experiment):
         table = build_reference(cycle, params, p["duration_s"], period)
         self._table, self._centre = table, params["centre_drop"]
         return Setup(controller=HipRobotController(table, params, period), initial_qpos=initial_pose(table),
-                     safety=safety_check(rig.model, rig.params))
+                     safety=safety_check(rig.model, rig.params), probes=(SoleContactProbe(rig.model),))
 
     def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
                 baseline: RunResult | None = None) -> dict[str, Any]:

@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 from experiments import get_experiment
-from experiments.hip_robot_tracking import protocol_duration, run_once, stride_windows
+from experiments.hip_robot_tracking import protocol_duration, roll_over_events, run_once, stride_windows
 from experiments.rigs import get_rig
-from experiments.rigs.hip_robot import from_seed_vertical, linear_reflected_mass, to_seed_vertical
+from experiments.rigs.hip_robot import SoleContactProbe, from_seed_vertical, linear_reflected_mass, to_seed_vertical
 from leg_testbench.cli import main
 from leg_testbench.experiment import prepare, run_experiment
 from leg_testbench.rig import Rig
 
-CENTRE = 0.176  # carriage drop that the calibration finds for the default rig (about 176 mm)
+CENTRE = 0.177  # carriage drop that the calibration finds for the default rig (about 177 mm)
 
 
 def test_rig_figures_follow_the_tables():
@@ -40,7 +40,8 @@ def walk():
     prepared = prepare(experiment, {"calibrate_centre": False, "centre_drop": CENTRE}, 0, 3.0)
     cycle = prepared.setup.controller.table.cycle
     duration = protocol_duration(cycle, prepared.params, 2)
-    result, table = run_once(prepared.rig, prepared.params, cycle, duration, 0)
+    result, table = run_once(prepared.rig, prepared.params, cycle, duration, 0,
+                             probes=(SoleContactProbe(prepared.rig.model),))
     return result, table, prepared
 
 
@@ -59,6 +60,37 @@ def test_walks_the_prosthesis_with_stance_and_swing(walk):
     # the forefoot keel carries the late-stance load and springs back at toe-off
     assert tr["true/forefoot_keel"][stride].min() < -0.05
     assert abs(tr["true/forefoot_keel"][stride & swing]).max() < 0.02
+
+
+def test_sole_contact_probe_carries_the_load(walk):
+    # the probe's heel + forefoot normal force is the belt's load on the foot: in mid-stance it
+    # matches the load cell's axial force to within the foot's weight and the shank's inclination
+    result, table, _ = walk
+    tr = result.trace
+    stride = stride_windows(table, tr.t)[2]
+    total = (tr["probes/heel_contact"] + tr["probes/forefoot_contact"])[stride]
+    load = tr["sensors/load_cell"][stride]
+    i = int(np.argmax(load))
+    assert total[i] == pytest.approx(load[i], rel=0.15)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 5: with the able-bodied reference and the peak-GRF centre the foot "
+                   "first loads at ~31 % of the cycle on the forefoot; the heel does not strike (model card, "
+                   "Known limits)")
+def test_heel_strikes_first_and_toe_leaves_last(walk):
+    # every stance of the default walk: the heel keel loads before the forefoot (heel strike) and
+    # unloads before it (toe-off from the forefoot), contact starting near the reference heel strike
+    result, table, _ = walk
+    tr = result.trace
+    full = np.any(list(stride_windows(table, tr.t).values()), axis=0)
+    stances = [s for s in roll_over_events(tr["probes/heel_contact"][full], tr["probes/forefoot_contact"][full],
+                                           tr.t[full]) if s["end"] - s["start"] > 0.1]
+    assert len(stances) >= 2
+    for s in stances:
+        assert s["heel_on"] < s["fore_on"] - 0.005  # heel first, by more than 5 ms
+        assert s["heel_off"] < s["fore_off"] - 0.02  # the forefoot carries the last 20 ms or more
+        phase = np.mod(np.interp(s["start"], table.t, table.tau) / table.cycle.period + 0.5, 1.0) - 0.5
+        assert abs(phase) < 0.08  # initial contact within 8 % of the cycle of the reference heel strike
 
 
 @pytest.mark.parametrize("override, reason", [({"max_load": 100.0}, "excessive load"),

@@ -22,6 +22,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import mujoco
+import numpy as np
 
 from leg_testbench.prosthesis import HydraulicKneeDamper
 from leg_testbench.rig import Param, RigDefinition, spec_element
@@ -53,7 +54,7 @@ SHANK_LENGTH_M = 0.43  # knee axis to the foot's ankle point
 ANKLE_HEIGHT_M = 0.07  # ankle point above the sole
 LEG_LENGTH_M = THIGH_LENGTH_M + SHANK_LENGTH_M + ANKLE_HEIGHT_M
 KEEL_TEST_MASS = 53.0  # kg, the Flex-Run modal test mass (devices.md 3.2)
-HEEL_LEVER_M, FOREFOOT_LEVER_M = 0.05, 0.15  # keel pivot to its load point (estimates)
+HEEL_LEVER_M, FOREFOOT_LEVER_M = 0.06, 0.13  # keel pivot to its load point: heel end, ball of the foot (estimates)
 
 
 def linear_reflected_mass() -> float:
@@ -77,8 +78,12 @@ PARAMS = (
     Param("knee_damper_exponent", 1, "", "1: viscous, 2: orifice (torque ~ speed²)", 1, 2),
     Param("knee_assist_stiffness", 7.5, "N m/rad", "extension-assist spring (estimate: 3R60 template k_swing "
           "18750 N/m at a 20 mm lever, devices.md 3.1)", 0.0, 200.0),
-    Param("heel_keel_stiffness", 125.0, "N m/rad", "heel keel (estimate: 50 N/mm at its 50 mm lever)", 1.0, 1e5),
-    Param("forefoot_keel_stiffness", 1125.0, "N m/rad", "forefoot keel (estimate: 50 N/mm at its 150 mm lever)", 1.0, 1e5),
+    Param("knee_assist_preload", 1.5, "N m", "extension-assist spring torque at the extension stop: its preload "
+          "(estimate, model card)", 0.0, 50.0),
+    Param("socket_flexion", 0.0873, "rad", "initial socket flexion: the socket is flexed this much against the pylon "
+          "with the knee at its stop (estimate: 5° initial socket flexion, model card)", -0.5, 0.5),
+    Param("heel_keel_stiffness", 180.0, "N m/rad", "heel keel (estimate: 50 N/mm at its 60 mm lever)", 1.0, 1e5),
+    Param("forefoot_keel_stiffness", 845.0, "N m/rad", "forefoot keel (estimate: 50 N/mm at its 130 mm lever, the ball)", 1.0, 1e5),
     Param("keel_damping_ratio", 0.02, "", "keel damping ratio (Flex-Run modal test 1.5-2 %, devices.md 3.2)", 0.0, 1.0),
     Param("carriage_mass", 20.0, "kg", "carriage + rotary stage + motor moving on the slide (estimate)", 1.0, 200.0),
     Param("carriage_friction", 20.0, "N", "carriage friction on the guides (seed measured it, no value given: estimate)",
@@ -123,7 +128,13 @@ def edit_spec(spec: mujoco.MjSpec, p: Mapping[str, Any]) -> None:
     thigh = spec_element(spec, "joint", "thigh")
     thigh.armature = J0 + GEAR_RATIO**2 * JM
     thigh.damping[0] = ROTARY_B
-    spec_element(spec, "joint", "knee").stiffness[0] = p["knee_assist_stiffness"]
+    knee = spec_element(spec, "joint", "knee")
+    knee.stiffness[0] = p["knee_assist_stiffness"]
+    # preload: the spring's rest angle lies past the extension stop, so it still pushes at the stop
+    knee.springref = -p["knee_assist_preload"] / p["knee_assist_stiffness"] if p["knee_assist_stiffness"] > 0 else 0.0
+    # socket flexion: with the knee at its stop the pylon is extended by this much against the socket
+    a = 0.5 * p["socket_flexion"]
+    spec_element(spec, "body", "shank").quat = [math.cos(a), 0.0, math.sin(a), 0.0]
     for name, lever in (("heel_keel", HEEL_LEVER_M), ("forefoot_keel", FOREFOOT_LEVER_M)):
         joint = spec_element(spec, "joint", name)
         k = p[f"{name}_stiffness"]
@@ -201,6 +212,37 @@ def safety_check(model: mujoco.MjModel, p: Mapping[str, Any]):
     return check
 
 
+class SoleContactProbe:
+    """Ground truth for the foot's roll-over (a Probe, not a sensor the controller sees): the normal
+    contact force [N] under the heel keel (``heel``) and under the forefoot keel, ball and toe
+    (``forefoot``), summed over the belt contacts at each control tick."""
+
+    names = ("heel_contact", "forefoot_contact")
+
+    def __init__(self, model: mujoco.MjModel):
+        gid = {n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+               for n in ("heel_sole", "forefoot_sole", "toe_sole")}
+        self._heel = {gid["heel_sole"]}
+        self._fore = {gid["forefoot_sole"], gid["toe_sole"]}
+        self._f = np.zeros(6)
+        self._model = model
+
+    def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None:
+        heel = fore = 0.0
+        for i in range(data.ncon):
+            c = data.contact[i]
+            g = (int(c.geom1), int(c.geom2))
+            which = 1 if (g[0] in self._heel or g[1] in self._heel) else (
+                2 if (g[0] in self._fore or g[1] in self._fore) else 0)
+            if which:
+                mujoco.mj_contactForce(self._model, data, i, self._f)
+                if which == 1:
+                    heel += self._f[0]
+                else:
+                    fore += self._f[0]
+        out[0], out[1] = heel, fore
+
+
 RIG = RigDefinition(
     name="hip_robot",
     scene="hip_robot/scene.xml",
@@ -215,4 +257,4 @@ RIG = RigDefinition(
 )
 
 SENSOR_NAMES = ("vertical_position", "vertical_velocity", "thigh_angle", "thigh_velocity", "knee_angle", "load_cell")
-__all__ = ["RIG", "safety_check", "to_seed_vertical", "from_seed_vertical", "linear_reflected_mass"]
+__all__ = ["RIG", "SoleContactProbe", "safety_check", "to_seed_vertical", "from_seed_vertical", "linear_reflected_mass"]

@@ -61,9 +61,11 @@
           <geom name="thigh_pylon" class="prosthesis" type="capsule" size="0.02" fromto="0 0 -0.3 0 0 -0.43"/>
 
           <!-- single-axis knee: extension stop at 0 (range), extension-assist spring (stiffness,
-               springref 0); the hydraulic damper is the device leg_testbench.prosthesis -->
-          <body name="shank" pos="0 0 -0.43">
-            <joint name="knee" type="hinge" axis="0 1 0" range="0 2.1" stiffness="7.5" springref="0" damping="0.0"/>
+               preloaded: springref past the stop); stiff bumper at the stop (solreflimit 5 ms);
+               socket flexion: experiments/rigs/hip_robot.py rotates this body (socket_flexion).
+               The hydraulic damper is the device leg_testbench.prosthesis -->
+          <body name="shank" pos="0 0 -0.43" quat="0.999048 0 0.043619 0">
+            <joint name="knee" type="hinge" axis="0 1 0" range="0 2.1" stiffness="7.5" springref="-0.2" damping="0.0" solreflimit="0.005 1"/>
             <inertial pos="0 0 -0.15" mass="0.85" diaginertia="0.008 0.008 0.0008"/>
             <geom name="knee_unit" class="prosthesis" type="box" size="0.035 0.035 0.05" pos="0 0 -0.05"/>
             <geom name="shank_pylon" class="prosthesis" type="capsule" size="0.015" fromto="0 0 -0.1 0 0 -0.25"/>
@@ -82,17 +84,20 @@
                 <site name="ankle" pos="0 0 0" size="0.008"/>
                 <!-- heel keel: spring-damper segment behind the ankle -->
                 <body name="heel_keel" pos="0 0 -0.04">
-                  <joint name="heel_keel" type="hinge" axis="0 1 0" range="-0.05 0.6" stiffness="125" damping="0.16"/>
+                  <joint name="heel_keel" type="hinge" axis="0 1 0" range="-0.05 0.6" stiffness="180" damping="0.23"/>
                   <inertial pos="-0.03 0 -0.015" mass="0.08" diaginertia="0.00003 0.00003 0.00003"/>
                   <geom name="heel_blade" class="prosthesis" type="capsule" size="0.006" fromto="0 0 0 -0.06 0 -0.018"/>
                   <geom name="heel_sole" class="sole" fromto="-0.02 0 -0.018 -0.06 0 -0.018"/>
                 </body>
                 <!-- forefoot keel: the long blade to the toe -->
                 <body name="forefoot_keel" pos="0 0 -0.04">
-                  <joint name="forefoot_keel" type="hinge" axis="0 1 0" range="-0.6 0.05" stiffness="1125" damping="1.46"/>
+                  <joint name="forefoot_keel" type="hinge" axis="0 1 0" range="-0.6 0.05" stiffness="845" damping="1.10"/>
                   <inertial pos="0.09 0 -0.015" mass="0.2" diaginertia="0.0002 0.0015 0.0015"/>
                   <geom name="forefoot_blade" class="prosthesis" type="capsule" size="0.006" fromto="0 0 0 0.19 0 -0.018"/>
-                  <geom name="forefoot_sole" class="sole" fromto="0.0 0 -0.018 0.19 0 -0.018"/>
+                  <!-- sole flat to the ball of the foot (130 mm), then the toe spring: the toe tip
+                       (190 mm) curls 15 mm up, so late stance rolls over the ball (model card) -->
+                  <geom name="forefoot_sole" class="sole" fromto="0.0 0 -0.018 0.13 0 -0.018"/>
+                  <geom name="toe_sole" class="sole" fromto="0.13 0 -0.018 0.19 0 -0.003"/>
                 </body>
               </body>
             </body>
