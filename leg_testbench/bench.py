@@ -1,6 +1,9 @@
 """``leg-testbench bench``: overhead ratios measured in one process, on the same model.
 
-- ``bare_us_per_step``: a bare Python ``mj_step`` loop on the rig's model (the limit);
+- ``bare_us_per_step``: a bare Python ``mj_step`` loop on the rig's model (the limit), replaying the
+  bench experiment's own trajectory (its initial state, and at each step the controls and applied
+  forces the run produced), so the physics is timed in the same contact states; the cost of
+  writing those inputs is measured alone and subtracted;
 - ``controller_us_per_step``: the runner with sensors and the rig's bench experiment's controller;
 - ``controller_vs_bare`` = bare / controller (1.0 would be free control);
 - ``recording_us_per_step`` and ``recording_vs_none`` = runner without / with both recorders at 100 Hz;
@@ -22,6 +25,35 @@ from .experiment import prepare
 from .record import Recorder
 
 
+_FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
+_MAX_REPLAY_STEPS = 20_000  # enough for a per-step figure; bounds the capture's memory
+
+
+class _Capture:
+    """A device that records the run's initial state and, after every step, the inputs it used."""
+
+    def __init__(self, model: mujoco.MjModel, capacity: int):
+        self.state = np.zeros(mujoco.mj_stateSize(model, _FULL))
+        self.ctrl = np.zeros((capacity, model.nu))
+        self.qfrc = np.zeros((capacity, model.nv))
+        self.xfrc = np.zeros((capacity, model.nbody, 6))
+        self.n = 0
+
+    def reset(self, model, data) -> None:  # runs after the rig's and experiment's devices
+        mujoco.mj_getState(model, data, self.state, _FULL)
+        self.n = 0
+
+    def control(self, model, data) -> None:
+        pass
+
+    def post_step(self, model, data) -> None:
+        if self.n < len(self.ctrl):
+            self.ctrl[self.n] = data.ctrl
+            self.qfrc[self.n] = data.qfrc_applied
+            self.xfrc[self.n] = data.xfrc_applied
+            self.n += 1
+
+
 def _best(fn, repeats: int) -> float:
     return min(fn() for _ in range(repeats))
 
@@ -37,16 +69,34 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) ->
     model = prepared.rig.model
     steps = int(round(duration / model.opt.timestep))
 
+    capture = _Capture(model, min(steps, _MAX_REPLAY_STEPS))
+    runner = prepared.runner()
+    runner.devices = runner.devices + (capture,)
+    runner.run(duration, prepared.setup.initial_qpos)
+    replay_steps = capture.n
+
     def bare() -> float:
         data = mujoco.MjData(model)
+        mujoco.mj_setState(model, data, capture.state, _FULL)
         previous = mujoco.get_mjcb_control()
         mujoco.set_mjcb_control(None)
+        ctrl, qfrc, xfrc = data.ctrl, data.qfrc_applied, data.xfrc_applied
+        C, Q, X = capture.ctrl, capture.qfrc, capture.xfrc
         try:
             step = mujoco.mj_step
             t0 = time.perf_counter()
-            for _ in range(steps):
+            for i in range(replay_steps):
+                ctrl[:] = C[i]
+                qfrc[:] = Q[i]
+                xfrc[:] = X[i]
                 step(model, data)
-            return time.perf_counter() - t0
+            t1 = time.perf_counter()
+            for i in range(replay_steps):  # the same input writes alone, to subtract
+                ctrl[:] = C[i]
+                qfrc[:] = Q[i]
+                xfrc[:] = X[i]
+            t2 = time.perf_counter()
+            return ((t1 - t0) - (t2 - t1)) / max(replay_steps, 1)
         finally:
             mujoco.set_mjcb_control(previous)
 
@@ -61,7 +111,7 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) ->
             return (time.perf_counter() - t0) / max(result.steps, 1)
 
     status: list[str] = []
-    bare_s = _best(bare, repeats) / steps
+    bare_s = _best(bare, repeats)
     control_s = _best(lambda: with_controller(False), repeats)
     record_s = _best(lambda: with_controller(True), repeats)
 
