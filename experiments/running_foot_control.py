@@ -106,6 +106,9 @@ class RunningGait:
         q = np.column_stack([ankle, mtpj, shank_pitch, x, z_ref])
         qd = (np.roll(q, -1, axis=0) - np.roll(q, 1, axis=0)) / (2 * dt)
         self.q, self.qd = q, qd
+        # per-tick lookups as Python floats (numpy scalar indexing costs more than the arithmetic)
+        self.rows = [tuple(a) + tuple(b) for a, b in zip(q.tolist(), qd.tolist())]
+        self.force_list = force.tolist()
         self.force_profile = force
         self.stance = stance
 
@@ -177,6 +180,8 @@ class RunningFootController:
         self.drive_shank = drive_shank
         self.laws = {"ankle": _JointLaw(p, period), "mtpj": _JointLaw(p, period)}
         self.lead = np.array([servo_lead[n] for n in ("shank_pitch", "shank_x", "shank_z")])
+        self._lead = tuple(float(x) for x in self.lead)
+        self._ankle, self._mtpj = self.laws["ankle"], self.laws["mtpj"]
         self._cmd = {"shank_x": 0.0, "shank_z": 0.0, "shank_pitch": 0.0, "ankle_drive": 0.0, "mtpj_drive": 0.0}
         self._sig = {"ankle_reference": 0.0, "mtpj_reference": 0.0, "ankle_state1": 0.0, "ankle_state2": 0.0,
                      "mtpj_state1": 0.0, "mtpj_state2": 0.0, "load_force_reference": 0.0}
@@ -189,22 +194,24 @@ class RunningFootController:
             law.reset()
 
     def step(self, t: float, y: SignalFrame) -> Mapping[str, float]:
-        v = y.values
+        v = y.values.tolist()
         g = self.gait
         k = g.index(t)
-        q, qd = g.q[k], g.qd[k]
+        q0, q1, q2, q3, q4, qd0, qd1, qd2, qd3, qd4 = g.rows[k]
         cmd, sig = self._cmd, self._sig
         if self.drive_shank:
-            cmd["shank_pitch"] = q[2] + self.lead[0] * qd[2]
-            cmd["shank_x"] = q[3] + self.lead[1] * qd[3]
-            cmd["shank_z"] = q[4] + self.lead[2] * qd[4]
+            lp, lx, lz = self._lead
+            cmd["shank_pitch"] = q2 + lp * qd2
+            cmd["shank_x"] = q3 + lx * qd3
+            cmd["shank_z"] = q4 + lz * qd4
         ia, iva, im, ivm = self._idx
-        cmd["ankle_drive"] = self.laws["ankle"].command(t, v[ia], v[iva], q[0], qd[0])
-        cmd["mtpj_drive"] = self.laws["mtpj"].command(t, v[im], v[ivm], q[1], qd[1])
-        sig["ankle_reference"], sig["mtpj_reference"] = q[0], q[1]
-        sig["ankle_state1"], sig["ankle_state2"] = self.laws["ankle"].signals()
-        sig["mtpj_state1"], sig["mtpj_state2"] = self.laws["mtpj"].signals()
-        sig["load_force_reference"] = g.force_profile[k]
+        ankle, mtpj = self._ankle, self._mtpj
+        cmd["ankle_drive"] = ankle.command(t, v[ia], v[iva], q0, qd0)
+        cmd["mtpj_drive"] = mtpj.command(t, v[im], v[ivm], q1, qd1)
+        sig["ankle_reference"], sig["mtpj_reference"] = q0, q1
+        sig["ankle_state1"], sig["ankle_state2"] = ankle.signals()
+        sig["mtpj_state1"], sig["mtpj_state2"] = mtpj.signals()
+        sig["load_force_reference"] = g.force_list[k]
         return cmd
 
     def signals(self) -> Mapping[str, float]:

@@ -11,9 +11,10 @@ module docstring documents their choice) or the PID.
 
 Measurements
 ------------
-* Vertical GRF: the treadmill's force plate (:meth:`leg_testbench.treadmill.Treadmill.plate_wrench`,
-  tared), recorded as ``probes/grf_z``; also the load through the midsole columns (sum of the pads'
-  spring-damper forces), ``probes/sole_load``.
+* Vertical GRF: the load through the midsole columns (sum of the pads' spring-damper forces),
+  ``probes/sole_load``; the pads are the only parts that touch the belt, and their inertia is small,
+  so this is the vertical GRF up to the pads' own m·a. (The plate reading is not sampled: in the
+  control callback it mixes the previous step's constraint forces with the present state.)
 * Plantar pressure: :class:`leg_testbench.pressure.SolePressure` on the 36 pads, ``probes/pressure/*``
   and ``probes/region/*`` (region mean).
 
@@ -48,7 +49,6 @@ from leg_testbench.experiment import Experiment, Setup
 from leg_testbench.pressure import SolePressure
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
-from leg_testbench.treadmill import Treadmill
 
 from .running_foot_control import CONTACT_FRACTION, CONTROL_PARAMS, STRIDE_S, RunningFootController, RunningGait
 from .rigs.running_foot import PAD_AREA, REGIONS, pad_names, shoe
@@ -56,31 +56,43 @@ from .rigs.running_foot import PAD_AREA, REGIONS, pad_names, shoe
 JOINTS = ("ankle", "mtpj")
 
 
-class PlateGRF:
-    """Probe: the treadmill plate's tared vertical and fore-aft GRF, and the load through the midsole."""
+class SoleLoad:
+    """Probe: the vertical load through the midsole columns (sum of the pads' spring-damper forces) [N],
+    as read by the :class:`SolePressure` probe at the same tick (list it after that probe).
 
-    names = ("grf_z", "grf_x", "sole_load")
+    Not the treadmill plate: in the control callback the plate's force sensor holds the previous
+    step's constraint forces while the tare uses the present state (it read -1 BW in swing); a
+    plate reading belongs after mj_step (engine change, see the model card)."""
 
-    def __init__(self, treadmill: Treadmill, sole: SolePressure):
-        self.treadmill, self.sole = treadmill, sole
-        self._pads = np.zeros(len(sole.pads))
+    names = ("sole_load",)
+
+    def __init__(self, sole: SolePressure):
+        self.sole = sole
 
     def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None:
-        (fx, _, fz), _ = self.treadmill._zeroed(data, self.treadmill._belt(0))
-        out[0], out[1] = fz, fx
-        self.sole.pad_pressures(data, self._pads)
-        out[2] = self._pads.sum() * self.sole.pad_area
+        out[0] = self.sole.load
 
 
-def stances(t: np.ndarray, fz: np.ndarray, threshold: float, stride: float, contact: float) -> list[tuple[int, int]]:
+def stances(t: np.ndarray, fz: np.ndarray, threshold: float, stride: float, contact: float,
+            hold: float = 0.01) -> list[tuple[int, int]]:
     """(first, last) sample indices of the contact in each planned stance window [kT - 30 ms, kT + T_c + 60 ms]
-    (Fz above threshold; a brief lift-off inside the window does not split the step). Complete windows only."""
+    (Fz above threshold; a brief lift-off inside the window does not split the step). Complete windows only.
+    Touchdown is the first sample from which Fz stays above the threshold for ``hold`` seconds: a toe or
+    heel grazing the belt for a few ms before the strike is not the start of the stance."""
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    n_hold = max(1, int(round(hold / dt)))
+    above = fz > threshold
+    # held[i]: Fz above threshold on all of [i, i + n_hold)
+    run = np.convolve(above.astype(np.int32), np.ones(n_hold, dtype=np.int32), mode="full")[n_hold - 1:]
+    held = run == n_hold
     out = []
     k = 0
     while (k * stride + contact + 0.06) <= t[-1]:
-        w = np.flatnonzero((t >= k * stride - 0.03) & (t < k * stride + contact + 0.06) & (fz > threshold))
-        if w.size:
-            out.append((int(w[0]), int(w[-1])))
+        window = (t >= k * stride - 0.03) & (t < k * stride + contact + 0.06)
+        start = np.flatnonzero(window & held)
+        if start.size:
+            w = np.flatnonzero(window & above)
+            out.append((int(start[0]), int(w[-1])))
         k += 1
     return out
 
@@ -122,20 +134,19 @@ class RunningFootShoeTest(Experiment):
                            rp["leg_stiffness_n_per_m"])
         lead = {n: rig.constants[f"{n}_lead_s"] for n in ("shank_x", "shank_z", "shank_pitch")}
         controller = RunningFootController(gait, p, lead, rig.definition.control_period, drive_shank=True)
-        treadmill = next(d for d in rig.devices if isinstance(d, Treadmill))
         sole = SolePressure(rig.model, {r: pad_names(rig.model, r) for r in REGIONS}, PAD_AREA)
         k0 = gait.n - 1  # start at the end of swing, just before touchdown
         q0 = gait.q[k0]
         initial = {"shank_pitch": float(q0[2]), "shank_x": float(q0[3]), "shank_z": float(q0[4]),
                    "ankle": float(q0[0]), "mtpj": float(q0[1])}
-        return Setup(controller=controller, initial_qpos=initial, probes=(sole, PlateGRF(treadmill, sole)))
+        return Setup(controller=controller, initial_qpos=initial, probes=(sole, SoleLoad(sole)))
 
     def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
                 baseline: RunResult | None = None) -> dict[str, Any]:
         tr = result.trace
         t = tr.t
         bw = rig.constants["body_weight_n"]
-        fz = tr["probes/sole_load"]  # plate Fz reads -1 BW in swing when sampled in the control callback
+        fz = tr["probes/sole_load"]
         steps = [(s, e) for s, e in stances(t, fz, p["contact_threshold_n"], STRIDE_S, CONTACT_FRACTION * STRIDE_S) if t[s] >= p["settle_s"]]
         per = [step_metrics(t, fz, s, e, bw, p["impact_window_s"]) for s, e in steps]
         mean = (lambda key: float(np.mean([x[key] for x in per]))) if per else (lambda key: math.nan)
@@ -163,12 +174,11 @@ class RunningFootShoeTest(Experiment):
         tr = result.trace
         t = tr.t
         bw = rig.constants["body_weight_n"]
-        fz = tr["probes/sole_load"]  # plate Fz reads -1 BW in swing when sampled in the control callback
+        fz = tr["probes/sole_load"]
         steps = [(s, e) for s, e in stances(t, fz, p["contact_threshold_n"], STRIDE_S, CONTACT_FRACTION * STRIDE_S) if t[s] >= p["settle_s"]]
         plt, fig, axes = _figure(2, 3, (15.0, 8.0))
         ax_f = axes[0, 0]
-        ax_f.plot(t, fz / bw, color="k", lw=1.0, label="plate Fz")
-        ax_f.plot(t, tr["probes/sole_load"] / bw, color="tab:orange", lw=0.8, alpha=0.8, label="midsole load")
+        ax_f.plot(t, fz / bw, color="k", lw=1.0, label="midsole load (sum of pad forces)")
         for s, e in steps:
             x = step_metrics(t, fz, s, e, bw, p["impact_window_s"])
             ax_f.plot(x["t_impact"], x["impact"], "v", color="tab:red")

@@ -138,7 +138,7 @@ class CableTransmission:
 
     def control(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         t = data.time
-        length = data.ten_length
+        length = data.ten_length.tolist()  # Python floats: cheaper than numpy scalar indexing
         frictionloss = model.dof_frictionloss
         for b in self._bound:
             sched = b.pair.schedule

@@ -4,7 +4,8 @@ A sole is a grid of pads, each a small body on a slide joint normal to the sole 
 damper (the midsole column above it). The load a pad carries is its spring-damper force
 ``k q + b q̇`` (= -qfrc_passive on its joint), and its pressure is that load over the pad's share of
 the sole area. :class:`SolePressure` reads all pads with one vectorised gather, and is a runner probe:
-it writes ``pressure/<pad>`` [Pa] and the per-region mean pressure ``region/<name>`` [Pa] each tick.
+it writes ``pressure/<pad>`` [Pa] and the per-region mean pressure ``region/<name>`` [Pa] each tick, and
+keeps the total load through the pads [N] in ``load``.
 """
 
 from __future__ import annotations
@@ -44,13 +45,24 @@ class SolePressure:
         self.names = tuple(f"pressure/{p}" for p in self.pads) + tuple(f"region/{r}" for r in self.regions)
         self._n_pad = n_pad
         self.pad_area = pad_area
+        # region means and the total load [N] in one matrix product per tick (no per-region np.mean)
+        self._reduce = np.zeros((len(self.regions) + 1, n_pad))
+        for k, (a, b) in enumerate(self._region_slices):
+            self._reduce[k, a:b] = 1.0 / (b - a)
+        self._reduce[-1, :] = pad_area
+        self._buf = np.zeros(n_pad)
+        self._reduced = np.zeros(len(self.regions) + 1)
+        self.load = 0.0  # total load through the pads at the last read() [N]
 
     def pad_pressures(self, data: mujoco.MjData, out: np.ndarray) -> None:
-        np.multiply(data.qfrc_passive[self._dofs], self._scale, out=out)
-        np.maximum(out, 0.0, out=out)  # a pad in the air with its damper extending carries no load
+        np.take(data.qfrc_passive, self._dofs, out=self._buf)
+        np.multiply(self._buf, self._scale, out=self._buf)
+        np.maximum(self._buf, 0.0, out=out)  # a pad in the air with its damper extending carries no load
 
     def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None:
         n = self._n_pad
-        self.pad_pressures(data, out[:n])
-        for k, (a, b) in enumerate(self._region_slices):
-            out[n + k] = out[a:b].mean()
+        pads = out[:n]
+        self.pad_pressures(data, pads)
+        np.dot(self._reduce, pads, out=self._reduced)
+        out[n:] = self._reduced[:-1]
+        self.load = float(self._reduced[-1])

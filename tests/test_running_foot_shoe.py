@@ -1,7 +1,5 @@
 """running-foot-shoe-test: a stiffer midsole gives a higher impact peak and loading rate (short run)."""
 
-import pytest
-
 from experiments import get_experiment
 from leg_testbench.experiment import prepare
 
@@ -14,7 +12,6 @@ def _metrics(stiffness_n_per_mm: float) -> dict:
     return exp.metrics(result, p.rig, p.params)
 
 
-@pytest.mark.xfail(reason="open: in this model the stance GRF is dominated by a bounce of the pad sole (the joints, MTPJ above all, do not track the gait); the stiffer midsole gives a LOWER impact peak (1.28 vs 1.55 BW)", strict=False)
 def test_stiffer_midsole_gives_higher_impact_peak_and_loading_rate():
     soft, stiff = _metrics(100.0), _metrics(300.0)  # same shoe otherwise: only the midsole stiffness differs
     assert soft["steps_analysed"] >= 1 and stiff["steps_analysed"] >= 1

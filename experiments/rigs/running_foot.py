@@ -32,6 +32,9 @@ PAD_AREA = PAD_PITCH[0] * PAD_PITCH[1]
 PAD_RADIUS = 0.008
 REGIONS = ("heel", "midfoot", "meta", "toe")
 N_HEEL_PADS = 9
+# Pad dof inertia [kg] (numerical, model card): ω_pad dt <= 0.5 for the stiffest built-in shoe at 0.5 ms.
+PAD_ARMATURE_KG = 0.03
+PAD_OMEGA_DT_MAX = 0.5
 
 # Drive trains (seed §2). Ratios read from the gearbox part numbers (GBPH-1202-NP-015 -> 15:1,
 # GBPN-0802-032 -> 32:1); motor torques are estimates for the motor frames named (model card).
@@ -102,6 +105,7 @@ def pad_names(model_or_spec, region: str | None = None) -> list[str]:
 def edit_spec(spec: mujoco.MjSpec, p: Mapping[str, Any]) -> None:
     s = shoe(p)
     pads = pad_names(spec)
+    dt = spec.option.timestep
     # Uniform midsole: the heel region's stiffness and damping per unit area, on every pad.
     k_pad = s["shoe_heel_stiffness_n_per_mm"] * 1e3 / N_HEEL_PADS
     b_pad = s["shoe_heel_damping_ns_per_m"] / N_HEEL_PADS
@@ -111,7 +115,11 @@ def edit_spec(spec: mujoco.MjSpec, p: Mapping[str, Any]) -> None:
         j.stiffness[0] = k_pad
         j.damping[0] = b_pad
         j.range = [0.0, 0.8 * s["shoe_thickness_m"]]
-        j.armature = 0.0
+        # Numerical inertia of the pad's dof (no weight): a few-gram pad on a 10-40 kN/m column is a
+        # 250-500 Hz mode that the 0.5 ms explicit spring step does not resolve (ω dt = 1.6 on the
+        # stiff shoe: the pads chattered on and off the belt and the GRF did not converge with dt).
+        # Same for every shoe up to the stiffest built-in, so the comparison is not biased.
+        j.armature = max(PAD_ARMATURE_KG, PAD_OMEGA_DT_MAX ** -2 * k_pad * dt ** 2)
         g = spec_element(spec, "geom", name)
         g.pos = [0.0, 0.0, -(s["shoe_thickness_m"] - PAD_RADIUS)]
         g.mass = m_pad

@@ -20,9 +20,15 @@
     <default class="pad">
       <!-- midsole column: slide along the foot z, q > 0 = compression (pad pushed into the sole);
            limited at 80 % of the midsole thickness (bottoming out). Set per shoe by the rig. -->
-      <joint type="slide" axis="0 0 1" range="0 0.02" stiffness="1000" damping="10" armature="0.005"/>
+      <joint type="slide" axis="0 0 1" range="0 0.02" stiffness="1000" damping="10" armature="0.005"
+             solreflimit="0.001 1" solimplimit="0.99 0.999 0.001"/>
+      <!-- outsole on the belt: a near-rigid contact, so that the compliance is the midsole's spring and
+           damper, not MuJoCo's soft contact. priority 1: these parameters, not a mix with the belt's
+           default solref 0.02 s (a mix gave 10.5 ms: the pads sank 17 mm into the 20 mm belt box and
+           the box's normal flipped). solref 2 x timestep (refsafe), impedance 0.99-0.999. -->
       <geom type="sphere" size="0.008" pos="0 0 -0.017" mass="0.004" contype="2" conaffinity="1"
-            condim="3" friction="1 0.005 0.0001" solref="0.001 1" rgba="0.2 0.5 0.9 1"/>
+            condim="3" friction="1 0.005 0.0001" priority="1" solref="0.001 1" solimp="0.99 0.999 0.001"
+            rgba="0.2 0.5 0.9 1"/>
     </default>
   </default>
 
