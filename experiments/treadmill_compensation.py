@@ -1,0 +1,252 @@
+"""``treadmill-compensation``: inertial compensation of the treadmill pitch moment (seed 002 §2.2–2.3).
+
+Two modes.
+
+**Files** (``--set calibration=FILE --set trial=FILE``, the format of the seed's published unloaded
+trials, see :func:`leg_testbench.inertial_compensation.load_trial`): eq. 2.1 is calibrated on the
+first file and applied to the second. The same file twice means *held-back halves*: calibrated on
+its first half, applied to its second. With neither key set, the experiment looks for the shared
+data (``../shared/data/treadmill_unloaded/RandomSlowSpeed1.txt`` beside the repository or the
+working directory) and uses that file's halves; the package itself does not need it. In this mode
+the simulation that every run makes is only the idle treadmill for ``--duration``.
+
+**Simulation** (no files, or ``--set mode=sim``): two simulated trials of the treadmill driven by the
+seed's perturbation generator (§2.1/§2.2: ``speed`` ± ``speed_sd``, high-pass cut-off 0.2069 Hz),
+with the device's roller pitch inertia ``pitch_inertia`` (the artifact My = −J dv/dt) and white
+measurement noise on the pitch moment. The calibration trial is unloaded with perturbation seed
+``seed + 1`` (the baseline run); the compensated trial uses seed ``seed`` and carries a
+``load_kg`` box on the belt (rig ``treadmill``), whose true pitch moment (the plate reading without
+the artifact) is the reference: the statistics are of the error against it. Both trials last
+``--duration`` (default 120 s).
+
+Metrics (as the seed's calculate_statistics.m): ``rms_before_nm``, ``rms_after_nm``,
+``reduction_pct``, ``r2_pct``; also the model's θ and static gain. Seed Table 2.1: 1.2 m/s R² 72.08 %,
+2.77 → 1.46 N·m (47.37 %); 2.0 m/s R² 96.75 %, 11.51 → 2.07 N·m (81.98 %).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from leg_testbench.errors import BadInput
+from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.inertial_compensation import Compensation, Trial, calibrate_and_apply, load_trial
+from leg_testbench.perturbation import SEED_CUTOFF_HZ, RandomSpeed, calibrate
+from leg_testbench.rig import Param, Rig
+from leg_testbench.sim import RunResult
+from leg_testbench.treadmill import Treadmill
+
+SHARED_FILE = Path("shared/data/treadmill_unloaded/RandomSlowSpeed1.txt")
+# |static gain| of eq. 2.1 fitted on the shared unloaded files: 2.7–2.9 kg·m at 1.2 and 2.0 m/s
+PITCH_INERTIA = 2.75
+# raw white noise on the pitch moment; after the 6 Hz filter ~1.5 N·m, near the residual the model
+# leaves on the shared slow file (1.42 N·m) (estimate)
+MOMENT_NOISE = 4.0
+NOISE_STREAM = 0x6E6F6973  # seed-sequence key of the measurement noise
+
+
+class _Idle:
+    """No commands: the treadmill is the only device, driven by its own profile."""
+
+    def __init__(self, period: float):
+        self.period = period
+
+    def reset(self, io) -> None:
+        pass
+
+    def step(self, t: float, y) -> dict[str, float]:
+        return {}
+
+    def signals(self) -> dict[str, float]:
+        return {}
+
+
+class _PlateProbe:
+    """The plate, sampled at each control tick: pitch moment as measured (with the artifact and white
+    noise of SD ``noise`` from its own seeded generator), as it is without noise, the artifact alone,
+    and the belt speed.
+
+    Also a device: the force/torque sensors and ``qacc`` are computed in the acceleration stage of
+    ``mj_step``, after the control callback in which probes are read, so a probe would pair the
+    previous step's sensors with this step's kinematics (a 24 N·m spike at every belt wrap).
+    ``control`` keeps the belt speed of the state being stepped and ``post_step`` reads the plate of
+    that same state; ``read`` hands out the latest pair."""
+
+    names = ("pitch_moment_measured", "pitch_moment", "artifact", "belt_speed")
+
+    def __init__(self, treadmill: Treadmill, noise: float, seed: tuple[int, ...]):
+        self.treadmill, self.noise = treadmill, float(noise)
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self._speed = self._pending = 0.0
+        self._moment = self._artifact = 0.0
+
+    def reset(self, model, data) -> None:
+        self.rng = np.random.default_rng(self.seed)
+        self._speed = self._pending = self.treadmill.belt_speed(data, "belt")
+        self._moment = self._artifact = 0.0
+
+    def control(self, model, data) -> None:
+        self._pending = self.treadmill.belt_speed(data, "belt")
+
+    def post_step(self, model, data) -> None:
+        tm = self.treadmill
+        b = tm.belts["belt"]
+        self._moment = float(tm.plate_wrench(data, "belt")[1][1])
+        self._artifact = b.pitch_inertia * float(data.qacc[b.dadr])  # = -J dv/dt (treadmill module)
+        self._speed = self._pending
+
+    def read(self, t: float, data, out: np.ndarray) -> None:
+        out[0] = self._moment + self.noise * self.rng.standard_normal()
+        out[1] = self._moment
+        out[2] = self._artifact
+        out[3] = self._speed
+
+
+def find_shared_file() -> Path | None:
+    """The shared slow unloaded trial beside the repository or the working directory, if there."""
+    for root in (Path(__file__).resolve().parents[2], Path.cwd().parent, Path.cwd()):
+        path = root / SHARED_FILE
+        if path.is_file():
+            return path
+    return None
+
+
+def file_mode(p: Mapping[str, Any]) -> tuple[Path, Path] | None:
+    """(calibration, trial) files, or None for the simulation."""
+    cal, trial, mode = p["calibration"], p["trial"], p["mode"]
+    if mode == "sim":
+        if cal or trial:
+            raise BadInput("--set mode=sim takes no calibration/trial files")
+        return None
+    if bool(cal) != bool(trial):
+        raise BadInput("give both --set calibration=FILE and --set trial=FILE (the same file twice: "
+                       "calibrate on its first half, compensate its second)")
+    if cal:
+        return Path(cal), Path(trial)
+    shared = find_shared_file()
+    if shared is None:
+        if mode == "files":
+            raise BadInput(f"--set mode=files: no files given and {SHARED_FILE} not found")
+        return None
+    return shared, shared
+
+
+def compensate_files(cal_path: Path, trial_path: Path, p: Mapping[str, Any]) -> Compensation:
+    cal = load_trial(cal_path)
+    if cal_path.resolve() == trial_path.resolve():
+        half = cal.duration / 2
+        cal, trial = cal.part(0.0, half), cal.part(half, cal.duration)
+    else:
+        trial = load_trial(trial_path)
+    return calibrate_and_apply(cal, trial, cutoff_hz=p["lowpass_hz"], zero_phase=p["zero_phase"], method=p["fit"])
+
+
+def _sim_trial(result: RunResult, p: Mapping[str, Any], name: str) -> tuple[Trial, np.ndarray]:
+    """(measured trial, true pitch moment without the artifact) of a simulated run."""
+    tr = result.trace
+    true = tr["probes/pitch_moment"] - tr["probes/artifact"]
+    return Trial(tr["probes/pitch_moment_measured"], tr["probes/belt_speed"], 1.0 / p["sample_period_s"], name), true
+
+
+class TreadmillCompensation(Experiment):
+    name = "treadmill-compensation"
+    rig = "treadmill"
+    controller = "none"
+    description = "inertial pitch-moment compensation of a perturbed treadmill, eq. 2.1 (seed 002 §2.2)"
+    duration = 120.0
+    params = (
+        Param("calibration", "", "", "unloaded calibration trial file (seed data format)"),
+        Param("trial", "", "", "trial file to compensate (the calibration file again: its held-back second half)"),
+        Param("mode", "auto", "", "auto: files if given or the shared data is found, else simulation",
+              choices=("auto", "files", "sim")),
+        Param("lowpass_hz", 6.0, "Hz", "2nd-order Butterworth low-pass on moment and speed (seed: 6 Hz)", 0.1, 49.0),
+        Param("zero_phase", False, "", "filter forwards and backwards (the seed's code filters causally)"),
+        Param("fit", "output_error", "", "least-squares criterion of eq. 2.2", choices=("output_error", "equation_error")),
+        Param("speed", 1.2, "m/s", "simulated mean belt speed (seed §2.2: 1.2 or 2.0)", 0.0, 3.6),
+        Param("speed_sd", 0.10, "m/s", "simulated belt-speed SD (seed §2.2: 0.10 at 1.2, 0.50 at 2.0)", 0.001, 1.0),
+        Param("cutoff_hz", SEED_CUTOFF_HZ, "Hz", "high-pass cut-off of the perturbation generator", 0.01, 10.0),
+        Param("pitch_inertia", PITCH_INERTIA, "kg m", "roller/belt-loop pitch inertia J of the simulated treadmill", 0.0, 100.0),
+        Param("moment_noise_nm", MOMENT_NOISE, "N m", "white noise on the simulated pitch moment", 0.0, 100.0),
+        Param("sample_period_s", 0.01, "s", "sampling of the simulated plate (seed: 100 Hz)", 0.002, 0.1),
+        Param("role", "trial", "", "internal: which simulated trial this run is", choices=("trial", "calibration")),
+    )
+    rig_defaults = {"load_kg": 20.0}
+
+    def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
+        files = file_mode(p)
+        if files is not None:
+            for path in set(files):  # bad input before the run, not after it
+                load_trial(path)
+            treadmill = Treadmill(p["speed"])
+        else:
+            perturbation_seed = seed + 1 if p["role"] == "calibration" else seed
+            settings = calibrate(p["speed"], p["speed_sd"], p["cutoff_hz"])
+            treadmill = Treadmill(RandomSpeed(settings, p["duration_s"] + 1.0, perturbation_seed),
+                                  pitch_inertia=p["pitch_inertia"])
+        # its own stream: the generator's default_rng(seed) would repeat the acceleration samples
+        noise_seed = (NOISE_STREAM, seed, 1 if p["role"] == "calibration" else 0)
+        probe = _PlateProbe(treadmill, p["moment_noise_nm"], noise_seed)
+        return Setup(controller=_Idle(p["sample_period_s"]), devices=[treadmill, probe], probes=[probe])
+
+    def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
+        if file_mode(p) is not None:
+            return None
+        return {"role": "calibration", "load_kg": 0.0}
+
+    def compensation(self, result: RunResult, p: Mapping[str, Any], baseline: RunResult | None) -> Compensation:
+        """Calibrate and compensate: the files', or the simulated trials' (see the module docstring)."""
+        files = file_mode(p)
+        if files is not None:
+            return compensate_files(*files, p)
+        if baseline is None or baseline.status != "ok":
+            raise BadInput("the simulated calibration trial did not run")
+        cal, _ = _sim_trial(baseline, p, "simulated calibration (unloaded)")
+        trial, true = _sim_trial(result, p, "simulated trial (loaded)")
+        return calibrate_and_apply(cal, trial, cutoff_hz=p["lowpass_hz"], zero_phase=p["zero_phase"],
+                                   method=p["fit"], reference=true)
+
+    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
+                baseline: RunResult | None = None) -> dict[str, Any]:
+        c = self.compensation(result, p, baseline)
+        m = c.metrics()
+        m["samples_compensated"] = int(c.moment.size)
+        if file_mode(p) is None:
+            m["belt_speed_sd_mps"] = float(np.std(result.trace["probes/belt_speed"]))
+        self._last = (id(result), c)  # for plots(), which is not handed the baseline run
+        return m
+
+    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+        key, c = getattr(self, "_last", (None, None))
+        if key != id(result):
+            return []
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        t = np.arange(c.moment.size) / c.rate_hz
+        window = t < min(t[-1], 20.0)
+        fig, ax = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+        ax[0].plot(t[window], c.moment[window], "k:", lw=1.2, label="measured (6 Hz low-pass)")
+        ax[0].plot(t[window], c.predicted[window], "r", lw=1.0, label=f"predicted, eq. 2.1 (R² {c.stats.r2_pct:.1f} %)")
+        ax[0].set_ylabel("pitch moment [N m]")
+        ax[0].legend(loc="upper right", fontsize=8)
+        ax[1].plot(t[window], c.moment[window], color="0.6", lw=1.0, label=f"before (RMS {c.stats.rms_before:.2f} N m)")
+        ax[1].plot(t[window], c.compensated[window], "b", lw=1.0, label=f"after (RMS {c.stats.rms_after:.2f} N m)")
+        ax[1].set_ylabel("pitch moment [N m]")
+        ax[1].set_xlabel("time in the compensated trial [s]")
+        ax[1].legend(loc="upper right", fontsize=8)
+        fig.suptitle("treadmill pitch moment before/after inertial compensation (seed Fig. 2.4)")
+        fig.tight_layout()
+        path = out_dir / "pitch_moment_compensation.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return [path]
+
+
+EXPERIMENT = TreadmillCompensation()

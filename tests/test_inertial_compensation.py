@@ -1,0 +1,105 @@
+"""Seed 002 §2.2 inertial compensation: exact ARX recovery, loader, and the shared unloaded trials."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from leg_testbench.errors import BadInput
+from leg_testbench.inertial_compensation import (ArxModel, Trial, calibrate_and_apply, fit_arx, load_trial,
+                                                 statistics)
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "treadmill_unloaded"
+THETA = (1.6, -0.72, 3.2, -5.4, 2.4)  # a stable system shaped like the shared files' fit
+
+
+def test_fit_reproduces_a_known_arx_system_exactly():
+    a = np.random.default_rng(0).normal(0.0, 1.0, 3000)
+    m = signal.lfilter(THETA[2:], [1.0, -THETA[0], -THETA[1]], a)
+    for method in ("equation_error", "output_error"):
+        np.testing.assert_allclose(fit_arx(m, a, method).theta, THETA, atol=1e-8)
+    model = ArxModel(THETA)
+    np.testing.assert_allclose(model.compensate(m, a), 0.0, atol=1e-9)
+    assert model.static_gain == pytest.approx((3.2 - 5.4 + 2.4) / (1 - 1.6 + 0.72))
+
+
+def test_statistics_follow_the_seeds_definition():
+    u = np.array([1.0, -1.0, 3.0, -3.0])
+    s = statistics(u, 0.5 * u)
+    assert s.rms_before == pytest.approx(np.sqrt(5.0)) and s.reduction_pct == pytest.approx(50.0)
+    assert s.r2_pct == pytest.approx(75.0)
+
+
+@pytest.fixture(scope="module")
+def shared():
+    if not DATA.is_dir():
+        pytest.skip("../shared/data/treadmill_unloaded not beside the checkout")
+    return {name: load_trial(DATA / f"Random{name}Speed1.txt") for name in ("Slow", "Fast")}
+
+
+# seed Table 2.1: R² 72.08 / 96.75 %, RMS 2.77 -> 1.46 and 11.51 -> 2.07 N·m (trial 2 by trial 1's model);
+# here the held-back second half by a model of the first half (measured 72.2 % / 97.0 %)
+@pytest.mark.parametrize("name, r2, before, after", [("Slow", 72.08, 2.77, 1.46), ("Fast", 96.75, 11.51, 2.07)])
+def test_held_back_halves_of_the_shared_trials(shared, name, r2, before, after):
+    trial = shared[name]
+    assert trial.rate_hz == 100.0 and trial.moment.size == 35002
+    half = trial.duration / 2
+    c = calibrate_and_apply(trial.part(0, half), trial.part(half, trial.duration))
+    assert c.stats.r2_pct == pytest.approx(r2, abs=3.0)
+    assert c.stats.rms_before == pytest.approx(before, rel=0.1)
+    assert c.stats.rms_after == pytest.approx(after, rel=0.15)
+    assert c.stats.rms_after < 0.6 * c.stats.rms_before
+    # not a trivial fit: the artifact of the held-back part is predicted by the model of the other half
+    assert 2.5 < c.model.static_gain < 3.0  # kg·m, both speeds: one physical pitch inertia
+    shuffled = calibrate_and_apply(trial.part(0, half), Trial(trial.moment[17501:], trial.speed[:17501]))
+    assert shuffled.stats.reduction_pct < 5.0  # a wrong acceleration removes (almost) nothing
+
+
+def test_the_seeds_causal_filter_vs_zero_phase(shared):
+    t = shared["Slow"]
+    half = t.duration / 2
+    zp = calibrate_and_apply(t.part(0, half), t.part(half, t.duration), zero_phase=True)
+    assert zp.stats.r2_pct == pytest.approx(73.6, abs=1.0)
+
+
+def test_loader_reads_jittery_timestamps_and_names_what_is_wrong(tmp_path):
+    lines = ["Timestamp (s)\tPitch Moment (Nm)\tBelt Velocity (m/s)"]
+    t = 0.0
+    for k in range(1200):
+        lines.append(f"{t:.6f}\t{np.sin(k / 10):.4f}\t1.2")
+        t += 0.01 + (0.001 if k % 2 else -0.001) * (k % 3 != 0)
+    good = tmp_path / "good.txt"
+    good.write_text("\n".join(lines) + "\n")
+    trial = load_trial(good)
+    assert trial.moment.size == 1200 and trial.rate_hz == 100.0
+    cases = {
+        "noheader.txt": ("\n".join(lines[1:]), "header"),
+        "cols.txt": ("Timestamp\tForce\tBelt Velocity\n" + "\n".join(lines[1:]), "pitch moment"),
+        "text.txt": ("\n".join(lines[:5] + ["0.05\tabc\t1.2"] + lines[5:]), "line 6: not a number"),
+        "short.txt": ("\n".join(lines[:100]), "at least 10 s"),
+        "rate.txt": ("\n".join([lines[0]] + [f"{k * 0.02}\t0\t1" for k in range(1200)]), "100 Hz"),
+        "back.txt": ("\n".join(lines[:50] + ["0.1\t0\t1.2"] + lines[50:]), "timestamp goes back"),
+    }
+    for name, (text, message) in cases.items():
+        path = tmp_path / name
+        path.write_text(text)
+        with pytest.raises(BadInput, match=message):
+            load_trial(path)
+    with pytest.raises(BadInput, match="not found"):
+        load_trial(tmp_path / "missing.txt")
+
+
+def test_simulated_treadmill_experiment_recovers_the_roller_inertia(tmp_path):
+    """Rig `treadmill` + perturbation: calibrated unloaded, applied to a trial with a 20 kg box."""
+    from experiments import get_experiment
+    from leg_testbench.experiment import run_experiment
+
+    summary = run_experiment(get_experiment("treadmill-compensation"), out_dir=tmp_path, seed=0, duration=40.0,
+                             overrides={"mode": "sim", "speed": 2.0, "speed_sd": 0.5}, rerun=False, mcap=False)
+    m = summary["metrics"]
+    assert summary["status"] == "ok"
+    assert m["static_gain_kg_m"] == pytest.approx(-2.75, rel=0.03)  # Treadmill: My = -J dv/dt
+    assert m["r2_pct"] > 90.0 and m["rms_after_nm"] < 0.3 * m["rms_before_nm"]
+    assert m["belt_speed_sd_mps"] == pytest.approx(0.5, rel=0.15)
+    assert (tmp_path / "pitch_moment_compensation.png").is_file()
