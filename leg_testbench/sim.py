@@ -70,7 +70,13 @@ SafetyCheck = Callable[[mujoco.MjData], str | None]  # returns a reason to stop,
 
 class Probe(Protocol):
     """An experiment-side measurement, read at every control tick into the trace and recordings
-    (``probes/<name>``), but not shown to the controller: ground truth, a simulated human, GRF."""
+    (``probes/<name>``), but not shown to the controller: ground truth, a simulated human, GRF.
+
+    A probe with ``after_step = True`` is read right after the physics step that starts at the
+    tick instead of inside the control callback. Then everything MuJoCo derives (body poses,
+    force/torque sensors, contact forces, qacc) comes from one and the same forward pass; inside
+    the callback acceleration-stage values still belong to the previous step.
+    """
 
     names: tuple[str, ...]
 
@@ -182,6 +188,7 @@ class Runner:
         row[self._off_true:self._off_probe] = data.qpos[self._joint_qpos]
         for probe, (start, stop) in self._probe_slices:
             probe.read(t, data, row[start:stop])
+        self._tick_time = t
         self._last = row
         if self._n + 1 < len(self._rows):
             self._n += 1
@@ -207,10 +214,12 @@ class Runner:
         self._off_sig = self._off_cmd + len(self.command_names)
         self._off_true = self._off_sig + len(signal_keys)
         self._off_probe = self._off_true + len(self._joint_names)
-        self._probe_slices, start = [], self._off_probe
+        self._probe_slices, self._late_probes, start = [], [], self._off_probe
         for probe in self.probes:
-            self._probe_slices.append((probe, (start, start + len(probe.names))))
+            slot = (probe, (start, start + len(probe.names)))
+            (self._late_probes if getattr(probe, "after_step", False) else self._probe_slices).append(slot)
             start += len(probe.names)
+        self._tick_time = None
         n_ticks = int(math.floor(duration / self._period + 1e-9)) + 2
         self._rows = np.zeros((n_ticks, len(names)))
         self._n = 0
@@ -218,6 +227,7 @@ class Runner:
         self._last = self._rows[0]
         steps_total = int(round(duration / model.opt.timestep))
         post = [d for d in self.devices if hasattr(d, "post_step")]
+        late = self._late_probes
         recorder = self.recorder
         if recorder is not None:
             recorder.open(model, names[1:])
@@ -238,6 +248,10 @@ class Runner:
                 step(model, data)
                 for device in post:
                     device.post_step(model, data)
+                if self._tick_time is not None and late:
+                    for probe, (start, stop) in late:
+                        probe.read(self._tick_time, data, self._last[start:stop])
+                self._tick_time = None
                 if recorder is not None and recorder.due(data.time):
                     recorder.sample(data.time, data, self._last[1:])
                 if steps % check_every == 0:

@@ -151,3 +151,32 @@ def test_probes_are_traced_at_each_tick_but_not_shown_to_the_controller():
     np.testing.assert_array_equal(trace["probes/time_copy"], trace.t)
     np.testing.assert_array_equal(trace["probes/knee_qpos"], trace["true/knee"])
     assert all(not s.name.startswith("probes") for s in controller.io.sensors)
+
+
+def test_after_step_probes_read_one_consistent_forward_pass():
+    """Inside the callback, qacc still belongs to the previous step; after the step it belongs to
+    the step that started at the tick, consistent with that step's positions."""
+
+    class Qacc:
+        def __init__(self, after):
+            self.after_step = after
+            self.names = ("qacc_ankle", "qpos_ankle")
+
+        def read(self, t, data, out):
+            out[0] = data.qacc[0]
+            out[1] = data.qpos[0]
+
+    controller = Recording(torque=20.0, alternate=True)  # a torque that flips every tick
+    traces = {}
+    for after in (False, True):
+        p = prepare(get_experiment("int2bot-squat"), {"drive_limits": False}, seed=0)
+        runner = Runner(p.rig, Recording(torque=20.0, alternate=True),
+                        sensors=type(p.sensors)(p.rig.model, p.rig.sensor_specs, controller.period),
+                        probes=[Qacc(after)])
+        traces[after] = runner.run(0.1).trace
+    early, late = traces[False]["probes/qacc_ankle"], traces[True]["probes/qacc_ankle"]
+    # the commanded ankle torque alternates +-20 N m each tick, so qacc alternates sign with it:
+    # read after the step it has the sign of this tick's command, inside the callback the last one's.
+    command = traces[True]["commands/ankle_torque"]
+    assert np.all(np.sign(late[1:]) == np.sign(command[1:]))
+    assert np.all(np.sign(early[2:]) == -np.sign(command[2:]))
