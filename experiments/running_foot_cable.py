@@ -17,8 +17,17 @@ the lagged loop. The seed's gains cannot work here: the plant has a cable resona
 the loop gain on the error must stay below ~0.8 rad/rad (model card). The law's gain is ≈ m once
 N(ζ) → -1/c, so m = 30 is ~40x too high. The measured ė/α term (``nb_edot=measured``) is a
 derivative gain of 1/α, far above what that resonance allows.
-Result: the Nussbaum law wins at the ankle and loses badly at the MTPJ. There ζ overshoots past
-N = -1/c, |N| keeps growing and the toes sit on their stops.
+Result of that shared grid: the Nussbaum law won at the ankle and lost badly at the MTPJ (ζ ran away).
+Why (fourth pass): ζ̇ = δ1 ū z = δ1 (m z² + D̂* v z - y_r z + ė z/α). The first two terms are >= 0, so
+any residual z that the plant does not let go to zero (backlash, cable lag, stops) pushes ζ one way;
+past N = -1/c |N| grows, the fed-forward -N y_r over-drives the toes, z grows and the drift feeds
+itself (MTPJ, m 0.25, α 40: δ1 m z² averaged +40 /s against -2.3 /s from -y_r z; ζ reached 864).
+MTPJ grid (per-joint keys nb_mtpj_*, ankle unchanged), 45 runs, 20 s each: m {0.03, 0.05, 0.1, 0.25,
+0.5} x α {5, 10, 20, 40, 80} x δ1 {0.1, 0.3, 1, 3} (not full factorial; the two printed grids in the
+report of issue 4). Stable region: m α <= ~4 /s and m <= 0.1. Chosen m 0.05, α 80, δ1 1 (neighbours
+m 0.03 and δ1 3 give the same within 0.1°): ankle 3.91/3.61, MTPJ 4.10/4.54 vs PID 7.84/8.07 and
+4.66/4.64. Tuning effort: PID 18 runs with shared gains; Nussbaum 21 shared + 45 MTPJ runs, so the
+MTPJ comparison favours the law in effort (the PID got no per-joint grid).
 
 Metrics (true joint angle minus reference, degrees): RMS error of each joint from ``settle_s`` to the
 change (``before``) and from the change to the end (``after``), for the law run and for the PID.

@@ -134,6 +134,12 @@ CONTROL_PARAMS = (
     Param("nb_zeta0", 1.0, "", "Nussbaum ζ(0) (seed: 1)", -1e3, 1e3),
     Param("nb_edot", "reference", "", "ė of eq. (5): measured (encoder velocities), reference (-ẏ_r only) or none",
           choices=("measured", "reference", "none")),
+    # Per-joint overrides for the MTPJ (0: the shared nb_* value). The law is the same; only its design
+    # parameters differ, as the seed allows (they are free positive constants of eqs. 2-7).
+    Param("nb_mtpj_m", 0.05, "", "MTPJ Nussbaum m (0: nb_m; grid in running_foot_cable.py)", 0.0, 1e4),
+    Param("nb_mtpj_alpha", 80.0, "1/s", "MTPJ Nussbaum α (0: nb_alpha)", 0.0, 1e4),
+    Param("nb_mtpj_delta1", 0.0, "", "MTPJ Nussbaum δ1 (0: nb_delta1)", 0.0, 1e6),
+    Param("nb_mtpj_delta2", 0.0, "", "MTPJ Nussbaum δ2 (0: nb_delta2)", 0.0, 1e6),
     Param("pid_kp", 0.5, "rad/rad", "PID proportional gain (drive angle per joint error)", 0.0, 1e4),
     Param("pid_ki", 20.0, "rad/(rad s)", "PID integral gain", 0.0, 1e6),
     Param("pid_kd", 0.0, "rad s/rad", "PID derivative gain", 0.0, 1e3),
@@ -143,14 +149,15 @@ CONTROL_PARAMS = (
 class _JointLaw:
     """One joint's law: error -> drive pulley angle command."""
 
-    def __init__(self, p: Mapping, period: float):
+    def __init__(self, p: Mapping, period: float, joint: str = "ankle"):
         self.kind = p["law"]
+        pick = (lambda key: p.get(f"nb_{joint}_{key}") or p[f"nb_{key}"])
         self.period = period
         self.edot_mode = p["nb_edot"]
         if self.kind == "nussbaum":
-            self.nb = NussbaumAdaptive(NussbaumGains(m=p["nb_m"], epsilon=p["nb_epsilon"], beta=p["nb_beta"],
-                                                     delta1=p["nb_delta1"], delta2=p["nb_delta2"],
-                                                     alpha=p["nb_alpha"], zeta0=p["nb_zeta0"]))
+            self.nb = NussbaumAdaptive(NussbaumGains(m=pick("m"), epsilon=p["nb_epsilon"], beta=p["nb_beta"],
+                                                     delta1=pick("delta1"), delta2=pick("delta2"),
+                                                     alpha=pick("alpha"), zeta0=p["nb_zeta0"]))
         else:
             self.pid = PID(PIDGains(p["pid_kp"], p["pid_ki"], p["pid_kd"]), period)
 
@@ -178,7 +185,7 @@ class RunningFootController:
         self.period = period
         self.gait = gait
         self.drive_shank = drive_shank
-        self.laws = {"ankle": _JointLaw(p, period), "mtpj": _JointLaw(p, period)}
+        self.laws = {"ankle": _JointLaw(p, period, "ankle"), "mtpj": _JointLaw(p, period, "mtpj")}
         self.lead = np.array([servo_lead[n] for n in ("shank_pitch", "shank_x", "shank_z")])
         self._lead = tuple(float(x) for x in self.lead)
         self._ankle, self._mtpj = self.laws["ankle"], self.laws["mtpj"]
