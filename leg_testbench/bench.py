@@ -54,6 +54,28 @@ class _Capture:
             self.n += 1
 
 
+def _stable_prefix(model: mujoco.MjModel, capture: _Capture) -> int:
+    """How many recorded steps replay open-loop before MuJoCo flags a bad state: where devices
+    apply state-dependent forces (a custom ground model), the replay drifts from the run and may
+    diverge, and steps after a reset would time the wrong thing."""
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, capture.state, _FULL)
+    previous = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(None)
+    warnings = data.warning.number
+    try:
+        for i in range(capture.n):
+            data.ctrl[:] = capture.ctrl[i]
+            data.qfrc_applied[:] = capture.qfrc[i]
+            data.xfrc_applied[:] = capture.xfrc[i]
+            mujoco.mj_step(model, data)
+            if warnings.sum() > 0:
+                return i
+        return capture.n
+    finally:
+        mujoco.set_mjcb_control(previous)
+
+
 def _best(fn, repeats: int) -> float:
     return min(fn() for _ in range(repeats))
 
@@ -64,7 +86,8 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) ->
 
     definition = get_rig(rig_name)
     experiment = get_experiment(definition.bench_experiment)
-    prepared = prepare(experiment, {}, seed=0)
+    overrides = dict(definition.bench_overrides)
+    prepared = prepare(experiment, overrides, seed=0)
     duration = experiment.duration if duration is None else duration
     model = prepared.rig.model
     steps = int(round(duration / model.opt.timestep))
@@ -73,7 +96,7 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) ->
     runner = prepared.runner()
     runner.devices = runner.devices + (capture,)
     runner.run(duration, prepared.setup.initial_qpos)
-    replay_steps = capture.n
+    replay_steps = _stable_prefix(model, capture)
 
     def bare() -> float:
         data = mujoco.MjData(model)
@@ -102,7 +125,7 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) ->
 
     def with_controller(record: bool) -> float:
         """Wall time per physics step actually taken (a rig may stop early: a fall, a safety stop)."""
-        p = prepare(experiment, {}, seed=0, duration=duration)
+        p = prepare(experiment, overrides, seed=0, duration=duration)
         with tempfile.TemporaryDirectory() as tmp:
             recorder = Recorder(Path(tmp), rerun=True, mcap=True) if record else None
             t0 = time.perf_counter()
@@ -147,6 +170,7 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) ->
         "recording_vs_none": control_s / record_s,
         "realtime_factor": model.opt.timestep / record_s,
         "run_completed": float(all(s == "ok" for s in status)),  # 0: the bench run stopped early
+        "bare_replay_steps": float(replay_steps),
         "sensors_us_per_tick": sensors_s / ticks * us,
         "controller_us_per_tick": controller_s / ticks * us,
         "physics_steps_per_tick": float(np.round(prepared.setup.controller.period / model.opt.timestep)),

@@ -111,6 +111,7 @@ class RigDefinition:
     constants: Callable[[Mapping[str, Any]], Mapping[str, float]] | None = None  # figures told to controllers
     control_period: float = 0.001
     bench_experiment: str = ""  # the experiment `leg-testbench bench` times on this rig
+    bench_overrides: Mapping[str, Any] = field(default_factory=dict)  # --set values for that run
     # The rig's own safety limits: params -> margin [rad] beyond the joint ranges that stops a run.
     joint_range_margin: Callable[[Mapping[str, Any]], float] | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)

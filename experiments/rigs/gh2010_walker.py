@@ -321,4 +321,5 @@ RIG = RigDefinition(
     constants=constants,
     control_period=0.001,
     bench_experiment="gh2010-walker",
+    bench_overrides={"gains": "found"},  # the nominal gains fall within a second: time a full walk
 )
