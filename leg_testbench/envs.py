@@ -51,7 +51,7 @@ from .control import RigIO
 from .errors import BadInput
 from .rig import Rig
 from .sensing import SensorSuite
-from .sim import actuator_info  # one definition of actuator names, units and limits
+from .sim import actuator_info, commanded_actuators  # one definition of actuator names, units and limits
 
 __all__ = ["EnvTask", "RigEnvironment", "RigPhysics", "RigTask", "load"]
 
@@ -84,14 +84,25 @@ class RigPhysics(engine.Physics):
     command: np.ndarray
     diverged: bool = False
 
-    def bind_drives(self, drives: DriveLimits) -> None:
+    def bind_drives(self, drives: DriveLimits, devices: tuple = ()) -> None:
+        """``drives`` covers the actions (actuators no device owns); ``devices`` are the rig's own
+        device physics (treadmill belts, series-elastic loops, ground models), run as the runner
+        runs them: ``control`` at every substep, ``post_step`` after it."""
         self.drives = drives
-        self.command = np.zeros(self.model.nu)
+        self.devices = tuple(devices)
+        self._post = tuple(d for d in self.devices if hasattr(d, "post_step"))
+        self.command = np.zeros(len(drives))
         self.diverged = False
         self._bad_before = np.zeros(len(_BAD_STATE), dtype=np.int64)
 
     def _substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        for device in self.devices:
+            device.control(model, data)
         self.drives.apply(data, self.command)
+
+    def reset_devices(self) -> None:
+        for device in self.devices:
+            device.reset(self.model.ptr, self.data.ptr)
 
     def step(self, nstep: int = 1) -> None:
         data = self.data.ptr
@@ -100,10 +111,11 @@ class RigPhysics(engine.Physics):
         previous = mujoco.get_mjcb_control()
         try:
             mujoco.set_mjcb_control(self._substep)
-            try:
-                super().step(nstep)  # legacy_step is off: plain mj_step(nstep), one callback per substep
-            except control.PhysicsError:
-                pass  # judged below from the bad-state counters only
+            model = self.model.ptr
+            for _ in range(nstep):  # plain mj_step, one callback per substep, then the devices' post-step
+                mujoco.mj_step(model, data)
+                for device in self._post:
+                    device.post_step(model, data)
             # Bring the position/velocity stages (and their sensors) to the new state, as a runner
             # tick sees them; without a callback, since mj_step1 would call it (and hold one more step).
             mujoco.set_mjcb_control(None)
@@ -125,12 +137,13 @@ class RigTask(control.Task):
         self._steps = 0
         self._reading = np.zeros(len(sensors.names))
         model = rig.model
-        self.action_names = rig.actuator_names()
-        limited = model.actuator_ctrllimited.astype(bool)
-        low = np.full(model.nu, -mujoco.mjMAXVAL)
-        high = np.full(model.nu, mujoco.mjMAXVAL)
-        low[limited], high[limited] = model.actuator_ctrlrange[limited].T
-        self._action_spec = specs.BoundedArray((model.nu,), np.float64, low, high, name="\t".join(self.action_names))
+        self.action_names = action_names(rig)
+        ids = [rig.actuator_id(n) for n in self.action_names]
+        limited = model.actuator_ctrllimited[ids].astype(bool)
+        low = np.full(len(ids), -mujoco.mjMAXVAL)
+        high = np.full(len(ids), mujoco.mjMAXVAL)
+        low[limited], high[limited] = model.actuator_ctrlrange[ids][limited].T
+        self._action_spec = specs.BoundedArray((len(ids),), np.float64, low, high, name="\t".join(self.action_names))
         if flat_observation:  # what control.Environment(flat_observation=True) returns
             self._observation_spec = collections.OrderedDict([(control.FLAT_OBSERVATION_KEY, specs.Array(
                 (len(sensors.names),), np.float64, name="\t".join(sensors.names)))])
@@ -151,6 +164,7 @@ class RigTask(control.Task):
             data.qpos[self.rig.qpos_adr(joint)] = value
         physics.command[:] = 0.0
         physics.diverged = False
+        physics.reset_devices()
         physics.forward()
         self._steps = 0
         self.sensors.reset(data)
@@ -205,6 +219,11 @@ class RigEnvironment(control.Environment):
         return self.task.action_names
 
 
+def action_names(rig: Rig) -> tuple[str, ...]:
+    """The rig's actuators that are actions: those no rig device drives itself (as in the runner)."""
+    return commanded_actuators(rig.model, rig.actuator_names(), rig.devices)
+
+
 def load(rig_name: str, overrides: Mapping[str, Any] | None = None, *, control_period: float | None = None,
          episode_length_s: float = 10.0, seed: int = 0, task: Any = None,
          flat_observation: bool = False) -> RigEnvironment:
@@ -231,11 +250,12 @@ def load(rig_name: str, overrides: Mapping[str, Any] | None = None, *, control_p
 
     physics = RigPhysics.from_model(wrapper.MjModel(model))
     by_name = {d.actuator: d for d in rig.drives}
-    names = rig.actuator_names()
-    physics.bind_drives(DriveLimits(model, [by_name.get(n, PowerLimitedDrive(n, math.inf)) for n in names]))
+    names = action_names(rig)
+    physics.bind_drives(DriveLimits(model, [by_name.get(n, PowerLimitedDrive(n, math.inf)) for n in names]),
+                        rig.devices)
     sensors = SensorSuite(model, rig.sensor_specs, period, seed=seed)
     io = RigIO(rig=rig.name, sensors=sensors.infos,
-               actuators=tuple(actuator_info(model, i) for i in range(model.nu)), constants=rig.constants)
+               actuators=tuple(actuator_info(model, rig.actuator_id(n)) for n in names), constants=rig.constants)
     rig_task = RigTask(rig, sensors, episode_steps, task, flat_observation)
     return RigEnvironment(rig, physics, rig_task, io, n_sub_steps=n_sub_steps,
                           flat_observation=flat_observation, legacy_step=False)

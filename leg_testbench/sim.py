@@ -83,6 +83,14 @@ class Probe(Protocol):
     def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None: ...
 
 
+def commanded_actuators(model: mujoco.MjModel, names: Sequence[str], devices: Sequence) -> tuple[str, ...]:
+    """The actuators a controller commands: all but those a device drives itself (treadmill belts,
+    series-elastic motors, ...), which the runner must neither offer nor overwrite."""
+    owned = {model.actuator(int(i)).name for d in devices if hasattr(d, "owned_actuators")
+             for i in d.owned_actuators(model)}
+    return tuple(n for n in names if n not in owned)
+
+
 def joint_range_check(model: mujoco.MjModel, margin: float) -> SafetyCheck | None:
     """Stop when a limited hinge/slide joint is beyond its range by more than ``margin`` [rad or m]:
     the soft limit gave way, as a limit switch would report on hardware."""
@@ -133,10 +141,7 @@ class Runner:
         self.safety = safety
         self.progress = progress
         model = rig.model
-        # Actuators driven by devices (treadmill belts, ...) are not the controller's to command.
-        owned = {model.actuator(int(i)).name for d in self.devices if hasattr(d, "owned_actuators")
-                 for i in d.owned_actuators(model)}
-        self.command_names = tuple(n for n in rig.actuator_names() if n not in owned)
+        self.command_names = commanded_actuators(model, rig.actuator_names(), self.devices)
         self.io = RigIO(
             rig=rig.name,
             sensors=sensors.infos,

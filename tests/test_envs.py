@@ -215,3 +215,23 @@ def test_matches_the_runner_under_a_constant_command():
     expected = np.column_stack([result.trace[f"sensors/{n}"] for n in SENSORS])
     np.testing.assert_array_equal(np.array(rows), expected)  # bit for bit
     assert np.ptp(expected[:, 0]) > 1e-3
+
+
+def test_rig_devices_run_and_their_actuators_are_not_actions():
+    """COMAN's series-elastic loops are rig devices: the env leaves their motors and the treadmill
+    belt out of the action spec, as the runner does, and runs the loops at every substep."""
+    from experiments.rigs import get_rig
+    from leg_testbench.rig import Rig
+    from leg_testbench.sim import commanded_actuators
+
+    env = envs.load("coman", episode_length_s=0.05)
+    rig = Rig(get_rig("coman"))
+    assert env.action_names == commanded_actuators(rig.model, rig.actuator_names(), rig.devices)
+    assert not any(n.endswith("_motor") for n in env.action_names) and "belt" not in env.action_names
+    env.reset()
+    action = np.zeros(env.action_spec().shape)
+    action[env.action_names.index("RKneeSag_torque_ref")] = 5.0
+    for _ in range(20):
+        env.step(action)
+    motor = env.physics.model.actuator("RKneeSag_motor").id
+    assert abs(env.physics.data.ctrl[motor]) > 0.0  # the PI loop drove the motor towards 5 N m
