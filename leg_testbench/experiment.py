@@ -50,6 +50,9 @@ class Experiment:
     # For the optimiser: parameter name -> (low, high), and the metric to minimise.
     tunable: Mapping[str, tuple[float, float]] = {}
     cost_metric: str | None = None
+    # Run statuses that still give a cost from metrics() (a walker's "fell": the staged objectives
+    # of seed 001 score how long it walked); any other stopped run gets the optimiser's worst cost.
+    scored_statuses: tuple[str, ...] = ()
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         raise NotImplementedError

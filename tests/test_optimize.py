@@ -214,3 +214,18 @@ def test_ray_backend_without_ray_is_bad_input(monkeypatch, tmp_path, capsys):
     assert "pip install" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
     assert main(["optimize", "--quiet"]) == 2
+
+
+def test_experiments_may_score_runs_that_stopped(tmp_path, monkeypatch):
+    """A stopped run gets the worst cost, unless the experiment scores that status (a walker's fall
+    is scored by how long it walked, as in seed 001's staged objective)."""
+    from leg_testbench.optimize.backends import EvaluationSpec, evaluate
+
+    # a knee drive too weak to hold the thigh: the rig's safety check stops the run at ~1 s
+    spec = EvaluationSpec("int2bot-squat", {"knee_peak_torque": 0.05, "safety_margin_deg": 0.5,
+                                            "fc_switch_time": 0.0}, "mean_abs_error_after_deg", 0, 2.5)
+    stopped = evaluate(spec, 0, {"fc_coulomb_ratio": 0.8})
+    assert stopped.status == "safety_stop" and stopped.cost == FAILED_COST
+    monkeypatch.setattr(SQUAT, "scored_statuses", ("safety_stop",))
+    scored = evaluate(spec, 0, {"fc_coulomb_ratio": 0.8})
+    assert scored.status == "safety_stop" and 0 < scored.cost < FAILED_COST

@@ -63,7 +63,7 @@ def evaluate(spec: EvaluationSpec, index: int, params: Mapping[str, float]) -> E
         prepared = prepare(experiment, {**spec.fixed, **params}, spec.seed, spec.duration, rig_cache=_RIG_CACHE)
         result = prepared.runner().run(prepared.params["duration_s"], prepared.setup.initial_qpos,
                                        wall_timeout=spec.timeout)
-        if result.status != "ok":
+        if result.status != "ok" and result.status not in experiment.scored_statuses:
             return Evaluation(index, params, FAILED_COST, result.status, result.message, time.perf_counter() - t0)
         baseline = None
         overrides = experiment.baseline(prepared.params)
@@ -77,7 +77,7 @@ def evaluate(spec: EvaluationSpec, index: int, params: Mapping[str, float]) -> E
         if not math.isfinite(cost):
             return Evaluation(index, params, FAILED_COST, "nan_cost", f"{spec.cost_metric} = {cost}",
                               time.perf_counter() - t0)
-        return Evaluation(index, params, cost, "ok", "", time.perf_counter() - t0)
+        return Evaluation(index, params, cost, result.status, result.message, time.perf_counter() - t0)
     except Exception as exc:  # a crashing evaluation must not end the campaign
         last = traceback.format_exception_only(type(exc), exc)[-1].strip()
         return Evaluation(index, params, FAILED_COST, "error", last, time.perf_counter() - t0)
