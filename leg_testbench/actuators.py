@@ -56,6 +56,12 @@ class DriveLimits:
         self.actuator_ids = np.array(ids, dtype=np.intp)
         self.saturated_steps = np.zeros(len(ids), dtype=np.int64)
 
+    @classmethod
+    def for_actuators(cls, model: mujoco.MjModel, names, drives) -> "DriveLimits":
+        """Limits for ``names`` in that order: each actuator's declared drive, else no limit."""
+        by_name = {d.actuator: d for d in drives}
+        return cls(model, [by_name.get(n, PowerLimitedDrive(n, math.inf)) for n in names])
+
     def __len__(self) -> int:
         return len(self.actuator_ids)
 

@@ -46,7 +46,7 @@ from dm_control.mujoco import engine, wrapper
 from dm_control.rl import control
 from dm_env import specs
 
-from .actuators import DriveLimits, PowerLimitedDrive
+from .actuators import DriveLimits
 from .control import RigIO
 from .errors import BadInput
 from .rig import Rig
@@ -249,10 +249,8 @@ def load(rig_name: str, overrides: Mapping[str, Any] | None = None, *, control_p
     episode_steps = max(1, int(round(episode_length_s / period)))
 
     physics = RigPhysics.from_model(wrapper.MjModel(model))
-    by_name = {d.actuator: d for d in rig.drives}
     names = action_names(rig)
-    physics.bind_drives(DriveLimits(model, [by_name.get(n, PowerLimitedDrive(n, math.inf)) for n in names]),
-                        rig.devices)
+    physics.bind_drives(DriveLimits.for_actuators(model, names, rig.drives), rig.devices)
     sensors = SensorSuite(model, rig.sensor_specs, period, seed=seed)
     io = RigIO(rig=rig.name, sensors=sensors.infos,
                actuators=tuple(actuator_info(model, rig.actuator_id(n)) for n in names), constants=rig.constants)

@@ -42,6 +42,7 @@ import numpy as np
 from scipy import optimize, signal
 
 from .errors import BadInput
+from .gait.io import is_number
 
 __all__ = ["Trial", "load_trial", "preprocess", "ArxModel", "fit_arx", "Statistics", "statistics",
            "Compensation", "calibrate_and_apply", "SEED_RESULTS"]
@@ -103,12 +104,6 @@ def _column(header: list[str], words: tuple[str, ...], what: str, path: Path) ->
                    f"(expected a name containing one of {list(words)})")
 
 
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def load_trial(path: str | Path, rate_hz: float = RATE_HZ, min_duration: float = 10.0) -> Trial:
@@ -133,7 +128,7 @@ def load_trial(path: str | Path, rate_hz: float = RATE_HZ, min_duration: float =
         raise BadInput(f"{path}: needs a header line and samples, found {len(lines)} non-empty line(s)")
     sep = "\t" if "\t" in lines[0] else ("," if "," in lines[0] else None)
     header = [h.strip() for h in lines[0].split(sep)]
-    if all(_is_number(h) for h in header):
+    if all(is_number(h) for h in header):
         raise BadInput(f"{path}: the first line must be a header naming the columns "
                        f"(Timestamp, Pitch Moment, Belt Velocity), got numbers {header}")
     it, im, iv = (_column(header, _TIME, "timestamp", path), _column(header, _MOMENT, "pitch moment", path),

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from .actuators import DriveLimits, PowerLimitedDrive
+from .actuators import DriveLimits
 from .control import Controller, RigIO, SignalFrame, SignalInfo
 from .errors import SimulationFailed
 from .rig import Rig
@@ -149,8 +149,7 @@ class Runner:
             constants=rig.constants,
         )
         self.frame = SignalFrame(sensors.names)
-        drives = {d.actuator: d for d in rig.drives}
-        self.drives = DriveLimits(model, [drives.get(n, PowerLimitedDrive(n, math.inf)) for n in self.command_names])
+        self.drives = DriveLimits.for_actuators(model, self.command_names, rig.drives)
         self.hold = np.zeros(len(self.command_names))
         self._period = float(controller.period)
         if not self._period > 0:

@@ -104,6 +104,19 @@ def test_cable_pair_validates_schedule():
         CablePair("ankle", "ta", "at", 0.06, 1e5, 1e-3, 0.1, 0.0, ((1.0, Routing(1.0, 1.0)),))
 
 
+def press_foot(rig, z_command: float, steps: int = 3000) -> None:
+    """Run the rig's devices and hold the load axis at ``z_command`` for ``steps`` physics steps."""
+    m, d = rig.model, rig.data
+    shank_z = rig.actuator_names().index("shank_z")
+    for dev in rig.devices:
+        dev.reset(m, d)
+    for _ in range(steps):
+        for dev in rig.devices:
+            dev.control(m, d)
+        d.ctrl[shank_z] = z_command
+        mujoco.mj_step(m, d)
+
+
 def test_sole_has_pads_in_every_region_and_reads_weight():
     """Standing still on the belt, the pad pressures integrate to the weight carried (Newton's 3rd law)."""
     rig = Rig(DEF, dict(treadmill_speed_kmh=0.0, loaded_mass_kg=70.0))
@@ -117,13 +130,7 @@ def test_sole_has_pads_in_every_region_and_reads_weight():
     z0 = 0.07 + 0.03 + 0.002
     d.qpos[rig.qpos_adr("shank_z")] = z0
     names = rig.actuator_names()
-    for dev in rig.devices:
-        dev.reset(m, d)
-    for _ in range(3000):
-        for dev in rig.devices:
-            dev.control(m, d)
-        d.ctrl[names.index("shank_z")] = z0 - 0.02  # press down 2 cm on the 20 kN/m load axis
-        mujoco.mj_step(m, d)
+    press_foot(rig, z0 - 0.02)  # press down 2 cm on the 20 kN/m load axis
     out = np.zeros(len(sole.names))
     sole.read(d.time, d, out)
     total = out[:36].sum() * PAD_AREA
@@ -141,14 +148,7 @@ def test_stiffer_shoe_compresses_less_under_same_load():
         rig.reset()
         z0 = 0.07 + shoe_figures(rig.params)["shoe_thickness_m"] + 0.002
         d.qpos[rig.qpos_adr("shank_z")] = z0
-        names = rig.actuator_names()
-        for dev in rig.devices:
-            dev.reset(m, d)
-        for _ in range(3000):
-            for dev in rig.devices:
-                dev.control(m, d)
-            d.ctrl[names.index("shank_z")] = z0 - 0.03
-            mujoco.mj_step(m, d)
+        press_foot(rig, z0 - 0.03)
         pads = [rig.qpos_adr(n) for n in pad_names(m)]
         return float(np.max(d.qpos[pads]))
     assert compression("stiff") < 0.6 * compression("soft")

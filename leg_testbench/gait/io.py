@@ -105,7 +105,7 @@ def _parse_csv(path: Path, text: str) -> Table:
     dialect = "excel-tab" if "\t" in lines[0] and "," not in lines[0] else "excel"
     reader = list(csv.reader(lines, dialect=dialect))
     names = [n.strip() for n in reader[0]]
-    if all(_is_number(n) for n in names):
+    if all(is_number(n) for n in names):
         raise BadInput(f"{path}: the first row must name the columns (a header), got numbers")
     return _table(path, names, [[c.strip() for c in r] for r in reader[1:]], None, first_data_line=2)
 
@@ -125,7 +125,7 @@ def _table(path: Path, names: list[str], rows: list[list[str]], in_degrees: bool
         try:
             values[i] = [float(x) for x in row]
         except ValueError:
-            bad = next(x for x in row if not _is_number(x))
+            bad = next(x for x in row if not is_number(x))
             raise BadInput(f"{path}: data row {i + 1} (line ~{first_data_line + i}): {bad!r} is not a number") from None
     if not np.all(np.isfinite(values)):
         raise BadInput(f"{path}: non-finite values (nan/inf) in the data")
@@ -137,7 +137,8 @@ def _table(path: Path, names: list[str], rows: list[list[str]], in_degrees: bool
     return Table(str(path), time.copy(), columns, in_degrees)
 
 
-def _is_number(text: str) -> bool:
+def is_number(text: str) -> bool:
+    """True for text float() reads (header detection in the file loaders)."""
     try:
         float(text)
     except ValueError:
