@@ -120,3 +120,45 @@ def test_ft_sensors_read_the_ground_wrench_in_their_frame(stand):
         fz = tr[f"sensors/{s}_ft_fz"][w]
         assert np.mean(fz) == pytest.approx(0.5 * _robot_mass(prepared.rig) * 9.81, rel=0.1)
         assert abs(np.mean(tr[f"sensors/{s}_ft_fx"][w])) < 0.05 * np.mean(fz)
+
+
+def _yaw_creep_deg(over: dict, moment: float) -> float:
+    """Yaw [deg] the standing robot (3d, both feet flat on the stopped belt) turns in 1 s under a constant
+    yaw moment on the waist, applied after 0.5 s of settling."""
+    import dataclasses
+
+    prepared = prepare(STAND, {"mode": "3d", **over}, 0, 1.5)
+    waist = prepared.rig.body_id("Waist")
+
+    class Twist:
+        def reset(self, model, data):
+            pass
+
+        def control(self, model, data):
+            data.xfrc_applied[waist, 5] = moment if data.time >= 0.5 else 0.0
+
+    class Yaw:
+        names, after_step = ("yaw",), True
+
+        def read(self, t, data, out):
+            w, x, y, z = data.xquat[waist]
+            out[0] = math.degrees(math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+    setup = dataclasses.replace(prepared.setup, devices=(*prepared.setup.devices, Twist()),
+                                probes=(*prepared.setup.probes, Yaw()))
+    prepared.setup = setup
+    result = prepared.runner().run(1.5, setup.initial_qpos)
+    assert result.status == "ok"
+    yaw, t = result.trace["probes/yaw"], result.trace.t
+    return float(yaw[-1] - yaw[np.searchsorted(t, 0.5)])
+
+
+def test_feet_hold_a_yaw_moment_with_the_elliptic_cone_and_creep_with_the_default():
+    """5 N m about the vertical, about 1/7 of what Coulomb friction of the two flat feet can hold
+    (μ W × ~0.12 m ≈ 36 N m): a real foot does not turn. MuJoCo's default soft pyramidal contacts let it
+    creep (≈ 9°/s, the 3d walker's yaw spin, model card); `friction_cone=elliptic impratio=10` holds it
+    to < 1°/s."""
+    creep_default = _yaw_creep_deg({}, 5.0)
+    creep_elliptic = _yaw_creep_deg({"friction_cone": "elliptic", "impratio": 10.0}, 5.0)
+    assert creep_default > 5.0
+    assert 0.0 < creep_elliptic < 1.0

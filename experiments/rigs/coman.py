@@ -77,6 +77,11 @@ PARAMS = (
     Param("encoder_counts", 2**16, "1/rev", "link and motor encoder resolution (ESTIMATE)", 16, 10**9),
     Param("velocity_cutoff_hz", 100.0, "Hz", "encoder velocity low-pass (ESTIMATE)", 1.0, 1e5),
     Param("ground_friction", 1.0, "", "foot-belt sliding friction (ESTIMATE; MuJoCo default)", 0.05, 3.0),
+    Param("friction_cone", "pyramidal", "", "MuJoCo friction cone of the foot contacts: 'pyramidal' (MuJoCo's "
+          "default) lets a loaded foot creep on the belt under a sustained tangential load or yaw moment; "
+          "'elliptic' with impratio > 1 holds it (model card)", choices=("pyramidal", "elliptic")),
+    Param("impratio", 1.0, "", "MuJoCo impratio: frictional-to-normal constraint impedance (elliptic cones; "
+          "MuJoCo's default 1; about 10 stops the creep)", 1.0, 100.0),
     Param("joint_friction", 0.0, "N m", "Coulomb friction (MuJoCo frictionloss) on the six sagittal leg joints, "
           "link side: the plant's unmodelled friction of seed 001 §IV-C (0: the seed's frictionless model)",
           0.0, 50.0),
@@ -128,6 +133,9 @@ def edit_spec(spec: mujoco.MjSpec, p: Mapping[str, Any]) -> None:
         a = spec_element(spec, "actuator", f"{j}_position")
         a.set_to_position(kp=p["servo_kp"], kv=p["servo_kv"])
         a.forcerange = [-p["servo_torque_limit"], p["servo_torque_limit"]]
+    spec.option.cone = (mujoco.mjtCone.mjCONE_ELLIPTIC if p["friction_cone"] == "elliptic"
+                        else mujoco.mjtCone.mjCONE_PYRAMIDAL)
+    spec.option.impratio = p["impratio"]
     for s in "lr":
         spec_element(spec, "geom", f"{s}_foot").friction[0] = p["ground_friction"]
     spec_element(spec, "geom", "belt").friction[0] = p["ground_friction"]
