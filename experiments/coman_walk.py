@@ -11,8 +11,9 @@ at rest in the world while the belt runs, i.e. it starts at the belt speed over 
 Control: the scaled GH controller (14 virtual muscles, 4 substeps per 1 ms tick) gives the six SEA
 torque references; non-sagittal leg joints and the waist track zero, the arms hold a constant posture
 (planar). ``mode=3d`` with ``operator=true``: eq. (5) Cartesian impedance on both arms (torque-driven
-shoulder sagittal, lateral and elbow; shoulder yaw held) and a simulated operator at each wrist, a
-spring in y only (:class:`Operator`); the arm-force plot of Fig. 4.
+shoulder sagittal, lateral and elbow; shoulder yaw held; x and J in the pelvis-origin, world-axes frame
+of §III-C) and a simulated operator at each wrist, a spring in y only (:class:`Operator`), whose hands
+may also move against the waist's lateral drift (``operator_balance``); the arm-force plot of Fig. 4.
 
 Belt: ``treadmill_speed`` (0.4 m/s, the seed's simulated speed); by default self-paced
 (``belt_pacing`` > 0: v = max(v0 + k x_waist, ``belt_min_speed``), the common self-paced treadmill law with
@@ -205,49 +206,83 @@ class BumpPlacer:
 
 
 class Operator:
-    """Seed §IV-A: an operator holding both wrists, giving only lateral balance: a spring-damper in world y
-    at each wrist towards the wrist's initial y (the operator follows the robot in x and z)."""
+    """Seed §IV-A: an operator holding both wrists, giving only lateral balance. Each hand holds its wrist
+    with a spring-damper: stiff in world y (``stiffness``, ``damping``) towards the hand's lateral place,
+    soft in x and z (``follow_stiffness``, ``follow_damping``) towards where the wrist started relative to
+    the pelvis: the operator follows the robot in x and z and keeps the gripped wrists from drifting
+    (with the seed's k_x = k_z = 0 the arm itself does not). The hands' lateral place is the wrists'
+    initial y; with ``balance`` > 0 the operator also moves both hands sideways against the waist's
+    lateral drift, shift = −balance (y_waist − y_waist,0) − balance_rate ẏ_waist, as the seed's human
+    did ("the movement of the hands, operated by the human, induced significant forces along the Ŷ
+    direction", §IV-B)."""
 
-    def __init__(self, rig: Rig, stiffness: float, damping: float):
+    def __init__(self, rig: Rig, stiffness: float, damping: float, balance: float = 0.0, balance_rate: float = 0.0,
+                 follow_stiffness: float = 0.0, follow_damping: float = 0.0):
         self.sites = [rig.site_id(f"{s}_wrist") for s in "lr"]
         self.bodies = [int(rig.model.site_bodyid[i]) for i in self.sites]
-        self.k, self.c = stiffness, damping
-        self.force = np.zeros(2)
+        self.waist = rig.body_id("Waist")
+        self.k = np.array([follow_stiffness, stiffness, follow_stiffness])
+        self.c = np.array([follow_damping, damping, follow_damping])
+        self.balance, self.balance_rate = balance, balance_rate
+        self.force = np.zeros(2)  # lateral force on each wrist [N]
+        self._vel = np.zeros(6)
+        self._waist_vel = np.zeros(6)
 
     def reset(self, model, data) -> None:
         mujoco.mj_kinematics(model, data)
+        self.offset = [data.site_xpos[s] - data.xpos[self.waist] for s in self.sites]
         self.y0 = [float(data.site_xpos[s, 1]) for s in self.sites]
+        self.waist_y0 = float(data.xpos[self.waist, 1])
 
     def control(self, model, data) -> None:
-        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, self.waist, self._waist_vel, 0)
+        waist = data.xpos[self.waist]
+        shift = -self.balance * (waist[1] - self.waist_y0) - self.balance_rate * self._waist_vel[4]
         for i, (s, b) in enumerate(zip(self.sites, self.bodies)):
-            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, s, vel, 0)
-            fy = -self.k * (data.site_xpos[s, 1] - self.y0[i]) - self.c * vel[4]
-            force = np.array([0.0, fy, 0.0])
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, s, self._vel, 0)
+            hand = waist + self.offset[i]
+            hand[1] = self.y0[i] + shift
+            relative_velocity = self._vel[3:] - self._waist_vel[3:]
+            relative_velocity[1] = self._vel[4]  # the hand follows the robot in x and z, not in y
+            force = -self.k * (data.site_xpos[s] - hand) - self.c * relative_velocity
             data.xfrc_applied[b, :3] = force
             data.xfrc_applied[b, 3:] = np.cross(data.site_xpos[s] - data.xipos[b], force)
-            self.force[i] = fy
+            self.force[i] = force[1]
 
 
 class ArmKinematics:
-    """What a robot's arm controller computes by forward kinematics from its encoders: the wrist
-    position and Jacobian in the pelvis (Waist) frame. Here from MuJoCo (mj_jacSite) on the rig's model,
-    at the controller's tick (the composition calls :meth:`update` with the current data)."""
+    """What a robot's arm controller computes by forward kinematics from its encoders and the IMU's
+    orientation: the wrist position and Jacobian in the seed's base frame of eq. (5), "with the origin at
+    the pelvis of the robot and oriented as the inertial base" (§III-C), so k_y acts in world y whatever
+    the trunk's roll or yaw; and the arm's gravity torque. Here from MuJoCo (mj_jacSite, mj_jacBodyCom) on
+    the rig's model, at the controller's tick."""
 
     def __init__(self, rig: Rig):
-        self.model, self.data = rig.model, rig.data
+        m = rig.model
+        self.model, self.data = m, rig.data
         self.sites = [rig.site_id(f"{s}_wrist") for s in "lr"]
         self.waist = rig.body_id("Waist")
         self.dofs = [[rig.dof_adr(f"{s}{j}") for j in ("ShSag", "ShLat", "Elbj")] for s in "LR"]
-        self._jp = np.zeros((3, rig.model.nv))
+        self._jp = np.zeros((3, m.nv))
+        joints = [[rig.joint_id(f"{s}{j}") for j in ("ShSag", "ShLat", "Elbj")] for s in "LR"]
+        self.joint_bodies = [[int(m.jnt_bodyid[j]) for j in js] for js in joints]
+        self.joints = joints
+        self.subtree_weight = [np.outer(m.body_subtreemass[b], m.opt.gravity) for b in self.joint_bodies]  # [N]
 
     def wrist(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         d = self.data
-        R = d.xmat[self.waist].reshape(3, 3)
         mujoco.mj_jacSite(self.model, d, self._jp, None, self.sites[i])
-        x = R.T @ (d.site_xpos[self.sites[i]] - d.xpos[self.waist])
-        jac = R.T @ self._jp[:, self.dofs[i]]
-        return x, jac
+        return d.site_xpos[self.sites[i]] - d.xpos[self.waist], self._jp[:, self.dofs[i]]
+
+    def gravity_torque(self, i: int) -> np.ndarray:
+        """Joint torques [N m] that hold arm ``i``'s own weight: for each hinge, the weight of everything it
+        carries (its body's subtree) acting at that subtree's centre of mass, −a · ((c − p) × m g)."""
+        d = self.data
+        tau = np.empty(3)
+        for k, (j, b) in enumerate(zip(self.joints[i], self.joint_bodies[i])):
+            lever = d.subtree_com[b] - d.xanchor[j]
+            tau[k] = -float(np.dot(d.xaxis[j], np.cross(lever, self.subtree_weight[i][k])))
+        return tau
 
 
 class ComanWalkControl:
@@ -255,8 +290,10 @@ class ComanWalkControl:
     scaled GH reflexes (ComanReflex) on the SEA joints; position references on the stiff joints;
     in 3d with the operator, eq. (5) arm impedance on the torque-driven arm joints."""
 
-    def __init__(self, law: ComanReflex, q0: Mapping[str, float], period: float, arms: ArmKinematics | None = None):
+    def __init__(self, law: ComanReflex, q0: Mapping[str, float], period: float, arms: ArmKinematics | None = None,
+                 arm_gravity: bool = True):
         self.period, self.law = period, law
+        self.arm_gravity = arm_gravity
         self.q0 = dict(q0)
         self.pd = JointPD(200.0, 3.0)
         self._qd = np.array([self.q0[j] for j in GH_ORDER])
@@ -315,7 +352,9 @@ class ComanWalkControl:
         for i, s in enumerate("LR"):
             x, jac = self.arms.wrist(i)
             tau = self.impedance.torque(jac, x, self._x_des[i], v[self._arm_v[i]])
-            self.arm_force[i] = self.impedance.wrist_force(jac, tau)
+            self.arm_force[i] = self.impedance.wrist_force(jac, tau)  # Fig. 4: the impedance's own force
+            if self.arm_gravity:
+                tau = tau + self.arms.gravity_torque(i)
             for j, val in zip(("ShSag", "ShLat", "Elbj"), tau.tolist()):
                 self._cmd[f"{s}{j}_torque"] = val
 
@@ -333,7 +372,7 @@ class ComanWalkControl:
 
 class WalkProbe:
     """Ground truth for the metrics: waist pose, belt speed and travel, SEA motor power, rope tension,
-    foot pitch (toe down > 0)."""
+    foot pitch (toe down > 0), each sole's forward speed over the belt surface (foot slip when flat)."""
 
     after_step = True
 
@@ -344,8 +383,11 @@ class WalkProbe:
         self.tm = treadmill_device(rig)
         self.sea = sea_device(rig)
         self.rotor_dof = [rig.dof_adr(f"{j}_rotor") for j in SEA_JOINTS]
+        self.soles = [mujoco.mj_name2id(rig.model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in ("l_foot", "r_foot")]
+        self._vel = np.zeros(6)
         self.names = ("waist_x", "waist_z", "waist_pitch", "belt_speed", "belt_travel", "motor_power_pos",
-                      "rope_tension", "l_foot_pitch", "r_foot_pitch", "operator_fy_l", "operator_fy_r")
+                      "rope_tension", "l_foot_pitch", "r_foot_pitch", "operator_fy_l", "operator_fy_r",
+                      "l_sole_over_belt", "r_sole_over_belt")
 
     def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None:
         w = self.waist
@@ -363,6 +405,22 @@ class WalkProbe:
             out[9], out[10] = self.operator.force
         else:
             out[9] = out[10] = 0.0
+        for i, g in enumerate(self.soles):  # the belt top moves at −belt_speed in x
+            mujoco.mj_objectVelocity(self.rig.model, data, mujoco.mjtObj.mjOBJ_GEOM, g, self._vel, 0)
+            out[11 + i] = self._vel[3] + out[3]
+
+
+def flat_foot_slip(t: np.ndarray, tr, window: np.ndarray, load: float) -> float:
+    """Mean |sole speed over the belt| [m/s] while a foot is flat (pitch within 3°, turning < 0.2 rad/s)
+    and carries more than ``load`` [N]: a sticking foot gives 0; MuJoCo's soft contacts let it creep."""
+    slips = []
+    for s in "lr":
+        pitch = tr[f"probes/{s}_foot_pitch"]
+        flat = (np.abs(pitch) < math.radians(3.0)) & (np.abs(np.gradient(pitch, t)) < 0.2)
+        on = window & flat & (tr[f"sensors/{s}_ft_fz"] > load)
+        slips.append(np.abs(tr[f"probes/{s}_sole_over_belt"][on]))
+    slip = np.concatenate(slips)
+    return float(np.mean(slip)) if slip.size > 10 else math.nan
 
 
 class FallCheck:
@@ -430,8 +488,19 @@ class ComanWalk(Experiment):
               0.0, BUMP_HEIGHT),
         Param("operator", False, "", "mode=3d: operator holding the wrists (lateral springs) and eq. (5) arm "
               "impedance"),
-        Param("operator_stiffness", 300.0, "N/m", "operator's lateral spring per wrist (ESTIMATE)", 0.0, 1e5),
-        Param("operator_damping", 20.0, "N s/m", "operator's lateral damping per wrist (ESTIMATE)", 0.0, 1e4),
+        Param("operator_stiffness", 1000.0, "N/m", "operator's lateral grip spring per wrist (ESTIMATE, model card)", 0.0, 1e5),
+        Param("operator_damping", 50.0, "N s/m", "operator's lateral damping per wrist (ESTIMATE)", 0.0, 1e4),
+        Param("arm_gravity_compensation", True, "", "3d operator: add the arms' gravity torque to eq. (5), so that "
+              "with k_x = k_z = 0 the wrists float where they are instead of falling (eq. (5) has no gravity term; "
+              "ASSUMPTION, model card)"),
+        Param("operator_follow_stiffness", 100.0, "N/m", "operator's grip in x and z towards the wrist's starting place "
+              "relative to the pelvis (ESTIMATE; 0: free)", 0.0, 1e5),
+        Param("operator_follow_damping", 10.0, "N s/m", "operator's grip damping in x and z, relative to the pelvis",
+              0.0, 1e4),
+        Param("operator_balance", 1.0, "m/m", "operator's hands move sideways by this much per metre of the waist's "
+              "lateral drift, against it (0: the hands stay put, springs only)", 0.0, 100.0),
+        Param("operator_balance_rate", 0.2, "s", "operator's hand shift per m/s of the waist's lateral velocity",
+              0.0, 10.0),
         Param("noise_seed_offset", 0, "", "added to the run's seed for the SEA torque-sensor noise draws (a campaign "
               "sets it to the generation index)", 0, 10**9),
         Param("settle_s", 3.0, "s", "speed, stride and gait metrics are taken after this time", 0.0, 100.0),
@@ -482,10 +551,13 @@ class ComanWalk(Experiment):
             if not rig.params["bumps"]:
                 raise ValueError("bump_height_m > 0 needs the rig's bumps=true")
             devices.append(BumpPlacer(rig, p["bump_height_m"], law.stance_threshold))
-        op = Operator(rig, p["operator_stiffness"], p["operator_damping"]) if operator else None
+        op = (Operator(rig, p["operator_stiffness"], p["operator_damping"], p["operator_balance"],
+                       p["operator_balance_rate"], p["operator_follow_stiffness"], p["operator_follow_damping"])
+              if operator else None)
         if op is not None:
             devices.append(op)
-        control = ComanWalkControl(law, q, rig.definition.control_period, ArmKinematics(rig) if operator else None)
+        control = ComanWalkControl(law, q, rig.definition.control_period, ArmKinematics(rig) if operator else None,
+                                   p["arm_gravity_compensation"])
         fall = FallCheck(rig)
         self._control, self._fall = control, fall  # metrics() of the same run reads them
         self._records = [*getattr(self, "_records", [])[-1:], (control, fall)]
@@ -529,6 +601,8 @@ class ComanWalk(Experiment):
         m["knee_stance_min_deg"] = float(np.median(knee_min)) if knee_min else math.nan
         m["swing_knee_max_deg"] = float(np.median(knee_swing)) if knee_swing else math.nan
         m["foot_roll_deg"] = float(np.median(roll)) if roll else math.nan
+        weight = float(rig.model.body_subtreemass[rig.body_id("Waist")]) * 9.81
+        m["flat_foot_slip_mm_s"] = flat_foot_slip(t, tr, w, 0.5 * weight) * 1e3
         mass = float(rig.model.body_subtreemass[rig.body_id("Waist")])
         dist_w = float(x_belt[w][-1] - x_belt[w][0]) if w.sum() > 10 else math.nan
         dt = rig.definition.control_period

@@ -77,3 +77,53 @@ def test_impedance_arm_forces_are_lateral_under_a_prescribed_wrist_motion():
     rms = np.sqrt(np.mean(np.square(forces), axis=0))
     assert rms[1] == pytest.approx(500.0 * 0.02 / math.sqrt(2), rel=0.1)  # the spring: 500 N/m × 2 cm
     assert rms[1] >= 50.0 * max(rms[0], rms[2])
+
+
+def test_arm_kinematics_are_in_the_pelvis_origin_world_axes_frame_of_eq_5():
+    """Seed §III-C: x and J of eq. (5) are taken in a frame "with the origin at the pelvis of the robot and
+    oriented as the inertial base". With the floating base rolled 10° and yawed 30°, the position is the
+    wrist's world offset from the pelvis, and J q̇ predicts its change (finite difference) in those axes."""
+    from experiments.coman_walk import ArmKinematics
+
+    rig = Rig(get_rig("coman"), {"mode": "3d", "arm_control": "torque"})
+    m, d = rig.model, rig.data
+    adr = m.jnt_qposadr[rig.joint_id("root")]
+    d.qpos[adr:adr + 3] = [0.1, -0.05, 0.5]
+    quat = np.zeros(4)
+    mujoco.mju_euler2Quat(quat, np.radians([10.0, 0.0, 30.0]), "xyz")
+    d.qpos[adr + 3:adr + 7] = quat
+    qadr, dadr, site = _arm(rig, "L")
+    d.qpos[qadr] = np.radians([-30.0, 20.0, -90.0])
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    arms = ArmKinematics(rig)
+    x, jac = arms.wrist(0)
+    waist = rig.body_id("Waist")
+    assert x == pytest.approx(d.site_xpos[site] - d.xpos[waist], abs=1e-12)
+    dq = np.radians([0.05, -0.04, 0.03])
+    d.qpos[qadr] += dq
+    mujoco.mj_kinematics(m, d)
+    moved = d.site_xpos[site] - d.xpos[waist]
+    assert moved - x == pytest.approx(jac @ dq, rel=0.01, abs=1e-6)
+
+
+def test_arm_gravity_torque_is_mujocos_bias_force_at_rest():
+    """The gravity compensation added to eq. (5) holds each arm's own weight: at rest it equals the
+    joint-space gravity force MuJoCo's inverse dynamics gives (qfrc_bias with q̇ = 0) on the three
+    controlled arm joints, in any posture."""
+    from experiments.coman_walk import ArmKinematics
+
+    rig = Rig(get_rig("coman"), {"mode": "3d", "arm_control": "torque"})
+    m, d = rig.model, rig.data
+    arms = ArmKinematics(rig)
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        for side in "LR":
+            qadr, _, _ = _arm(rig, side)
+            d.qpos[qadr] = rng.uniform(-0.8, 0.8, 3)
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        for i, side in enumerate("LR"):
+            _, dadr, _ = _arm(rig, side)
+            assert arms.gravity_torque(i) == pytest.approx(d.qfrc_bias[dadr], abs=1e-9)
+            assert np.linalg.norm(d.qfrc_bias[dadr]) > 0.5  # the arm has weight to hold

@@ -163,3 +163,45 @@ def test_shipped_parameters_walk_10_s_planar_forward_on_the_belt():
     m = WALK.metrics(result, pr.rig, pr.params)
     assert not m["fell"]
     assert m["distance_m"] > 0.5  # forward in the belt frame
+
+
+@pytest.mark.parametrize("balance", [0.0, 1.5])
+def test_operator_springs_pull_the_wrists_back_and_the_hands_follow_the_waist_drift(balance):
+    """Operator (seed §IV-A): a spring k in world y at each wrist to the hand. The hands rest at the
+    wrists' initial y; with balance g they move by −g δ when the waist drifts δ sideways, so a rigid
+    drift δ of the whole robot is pulled back by k δ (1 + g) at each wrist."""
+    from experiments.coman_walk import Operator
+
+    pr = prepare(WALK, {"mode": "3d", "operator": True, "arm_control": "torque"}, 0, 1.0)
+    rig = pr.rig
+    m, d = rig.model, rig.data
+    mujoco.mj_resetData(m, d)
+    adr = m.jnt_qposadr[rig.joint_id("root")]
+    d.qpos[adr + 2] = 0.6
+    op = Operator(rig, stiffness=400.0, damping=30.0, balance=balance)
+    op.reset(m, d)
+    drift = 0.02
+    d.qpos[adr + 1] += drift
+    mujoco.mj_forward(m, d)
+    op.control(m, d)
+    assert op.force == pytest.approx([-400.0 * drift * (1 + balance)] * 2, rel=1e-9)
+    for b in op.bodies:  # applied in world y only
+        assert d.xfrc_applied[b, 1] == pytest.approx(-400.0 * drift * (1 + balance))
+        assert d.xfrc_applied[b, 0] == d.xfrc_applied[b, 2] == 0.0
+
+
+def test_flat_foot_slip_counts_only_flat_loaded_feet():
+    """The slip metric: |sole speed over the belt| while a foot is flat and loaded. A foot rolling over its
+    toes (pitch changing) or unloaded moves over the belt without slipping and must not count."""
+    from experiments.coman_walk import flat_foot_slip
+
+    t = np.arange(0.0, 2.0, 0.001)
+    flat = t < 1.0
+    tr = {"probes/l_foot_pitch": np.where(flat, 0.0, 0.8 * (t - 1.0)),  # flat, then rolling at 0.8 rad/s
+          "probes/r_foot_pitch": np.zeros_like(t),
+          "sensors/l_ft_fz": np.full_like(t, 200.0),
+          "sensors/r_ft_fz": np.where(flat, 0.0, 200.0),  # swinging, then loaded
+          "probes/l_sole_over_belt": np.where(flat, 0.004, 0.3),  # creeps 4 mm/s flat; rolls fast
+          "probes/r_sole_over_belt": np.where(flat, 0.5, -0.004)}  # swings fast; creeps back 4 mm/s loaded
+    assert flat_foot_slip(t, tr, np.ones_like(t, dtype=bool), 100.0) == pytest.approx(0.004)
+    assert math.isnan(flat_foot_slip(t, tr, np.zeros_like(t, dtype=bool), 100.0))
