@@ -153,12 +153,12 @@ def _yaw_creep_deg(over: dict, moment: float) -> float:
     return float(yaw[-1] - yaw[np.searchsorted(t, 0.5)])
 
 
-def test_feet_hold_a_yaw_moment_with_the_elliptic_cone_and_creep_with_the_default():
+def test_feet_hold_a_yaw_moment_with_the_rig_contacts_and_creep_with_mujocos_default():
     """5 N m about the vertical, about 1/7 of what Coulomb friction of the two flat feet can hold
-    (μ W × ~0.12 m ≈ 36 N m): a real foot does not turn. MuJoCo's default soft pyramidal contacts let it
-    creep (≈ 9°/s, the 3d walker's yaw spin, model card); `friction_cone=elliptic impratio=10` holds it
-    to < 1°/s."""
-    creep_default = _yaw_creep_deg({}, 5.0)
-    creep_elliptic = _yaw_creep_deg({"friction_cone": "elliptic", "impratio": 10.0}, 5.0)
-    assert creep_default > 5.0
-    assert 0.0 < creep_elliptic < 1.0
+    (μ W × ~0.12 m ≈ 36 N m): a real foot does not turn. The rig's contacts (elliptic cone, impratio 10)
+    hold it to < 1°/s; MuJoCo's default soft pyramidal contacts let it creep (≈ 9°/s, the 3d walker's yaw
+    spin, model card)."""
+    creep_rig = _yaw_creep_deg({}, 5.0)
+    creep_mujoco_default = _yaw_creep_deg({"friction_cone": "pyramidal", "impratio": 1.0}, 5.0)
+    assert 0.0 < creep_rig < 1.0
+    assert creep_mujoco_default > 5.0

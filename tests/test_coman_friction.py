@@ -8,11 +8,20 @@ from leg_testbench.experiment import run_experiment
 
 def test_friction_run_is_compared_with_the_frictionless_one_even_when_it_falls(tmp_path):
     exp = get_experiment("coman-friction")
-    summary = run_experiment(exp, out_dir=tmp_path, overrides={"joint_friction": 1.0}, duration=8.0,
+    summary = run_experiment(exp, out_dir=tmp_path, overrides={"joint_friction": 1.0}, duration=5.0,
                              rerun=False, mcap=False, plots=False)
     m = summary["metrics"]
     # the frictionless baseline ran its full duration, whatever the friction run did (a fall is scored)
-    assert m["walk_time_s_frictionless"] == pytest.approx(8.0, abs=0.01)
+    assert m["walk_time_s_frictionless"] == pytest.approx(5.0, abs=0.01)
     assert m["fell_frictionless"] is False
-    # Coulomb friction only takes energy out of the gait: it walks slower (seed §IV-C: 0.4 -> 0.2 m/s)
+    assert m["walk_time_s"] <= m["walk_time_s_frictionless"]
+
+
+def test_joint_friction_slows_the_gait(tmp_path):
+    """Coulomb friction only takes energy out of the gait: it walks slower (seed §IV-C: 0.4 -> 0.2 m/s)."""
+    summary = run_experiment(get_experiment("coman-friction"), out_dir=tmp_path, duration=20.0,
+                             rerun=False, mcap=False, plots=False)
+    m = summary["metrics"]
+    assert m["joint_friction_nm"] == pytest.approx(0.1)
+    assert not m["fell"] and not m["fell_frictionless"]
     assert m["mean_speed_m_s"] < m["mean_speed_m_s_frictionless"]

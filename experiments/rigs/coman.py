@@ -77,11 +77,11 @@ PARAMS = (
     Param("encoder_counts", 2**16, "1/rev", "link and motor encoder resolution (ESTIMATE)", 16, 10**9),
     Param("velocity_cutoff_hz", 100.0, "Hz", "encoder velocity low-pass (ESTIMATE)", 1.0, 1e5),
     Param("ground_friction", 1.0, "", "foot-belt sliding friction (ESTIMATE; MuJoCo default)", 0.05, 3.0),
-    Param("friction_cone", "pyramidal", "", "MuJoCo friction cone of the foot contacts: 'pyramidal' (MuJoCo's "
-          "default) lets a loaded foot creep on the belt under a sustained tangential load or yaw moment; "
-          "'elliptic' with impratio > 1 holds it (model card)", choices=("pyramidal", "elliptic")),
-    Param("impratio", 1.0, "", "MuJoCo impratio: frictional-to-normal constraint impedance (elliptic cones; "
-          "MuJoCo's default 1; about 10 stops the creep)", 1.0, 100.0),
+    Param("friction_cone", "elliptic", "", "MuJoCo friction cone of the contacts: 'elliptic' with impratio 10 "
+          "holds a loaded foot; 'pyramidal' (MuJoCo's default) lets it creep on the belt under a sustained "
+          "tangential load or yaw moment (model card)", choices=("pyramidal", "elliptic")),
+    Param("impratio", 10.0, "", "MuJoCo impratio: frictional-to-normal constraint impedance (MuJoCo's default 1 "
+          "lets feet creep; 10 stops most of it)", 1.0, 100.0),
     Param("joint_friction", 0.0, "N m", "Coulomb friction (MuJoCo frictionloss) on the six sagittal leg joints, "
           "link side: the plant's unmodelled friction of seed 001 §IV-C (0: the seed's frictionless model)",
           0.0, 50.0),
