@@ -254,8 +254,8 @@ class ArmKinematics:
     """What a robot's arm controller computes by forward kinematics from its encoders and the IMU's
     orientation: the wrist position and Jacobian in the seed's base frame of eq. (5), "with the origin at
     the pelvis of the robot and oriented as the inertial base" (§III-C), so k_y acts in world y whatever
-    the trunk's roll or yaw; and the arm's gravity torque. Here from MuJoCo (mj_jacSite, mj_jacBodyCom) on
-    the rig's model, at the controller's tick."""
+    the trunk's roll or yaw; and the arm's gravity torque. Here from MuJoCo (mj_jacSite; subtree centres
+    of mass and joint axes) on the rig's model, at the controller's tick."""
 
     def __init__(self, rig: Rig):
         m = rig.model
