@@ -2,8 +2,8 @@
 plant only — the six sagittal leg joints' ``frictionloss`` (rig ``joint_friction``, link side), the
 controller unchanged and unaware — and its effect on walking speed, step length and swing knee flexion.
 
-One run is ``coman-walk`` with the rig's ``joint_friction`` (default here 0.1 N m: an ESTIMATE, the seed
-gives no figure; the shipped gait falls during its start with 0.2 N m and more, model card); the baseline is the same seed with
+One run is ``coman-walk`` with the rig's ``joint_friction`` (default here 0.3 N m: an ESTIMATE, the seed
+gives no figure; the shipped gait falls during its start with 0.5 N m and more, model card); the baseline is the same seed with
 ``joint_friction = 0`` (the seed's frictionless simulation). Metrics: the walk metrics of
 both (``*_frictionless`` for the baseline) and the changes ``speed_change_pct``,
 ``step_length_change_pct``, ``swing_knee_change_deg`` (seed §IV-C: on the real robot the swing knee
@@ -30,7 +30,7 @@ class ComanFriction(ComanWalk):
     name = "coman-friction"
     description = "coman-walk with joint friction in the plant only vs frictionless (seed §IV-C)"
     duration = 20.0
-    rig_defaults = {**ComanWalk.rig_defaults, "joint_friction": 0.1}
+    rig_defaults = {**ComanWalk.rig_defaults, "joint_friction": 0.3}
     tunable = {}
     cost_metric = None
 
