@@ -24,6 +24,8 @@ Bumps (seed §III-D): with ``bump_height_m`` > 0 a trapezoidal bump (rig ``bumps
 0.08 m, 0.10 m wide) is placed in a foot's lane, beside the stance foot, when that foot lifts off,
 and rides with the belt. During a campaign the height rises linearly from 0 to ``bump_final_m`` over
 the generations (:meth:`ComanWalk.campaign_overrides`, read by leg_testbench.optimize.campaign).
+With ``bump_ramp_s`` > 0 the bumps instead grow within the run, from 0 to ``bump_height_m`` over that time
+(metric ``bump_height_reached_m``).
 
 Metrics: steps (touch-downs of both feet), fell, walk_time_s, mean_speed_m_s (over the belt: waist
 travel in the belt frame / time, after ``settle_s``), stride_time_s, step_length_m (speed × stride / 2),
@@ -175,11 +177,12 @@ class BeltPacer:
 class BumpPlacer:
     """Seed §III-D bumps: when a foot lifts off (its F/T fz below ``threshold``), its lane's bump is put
     beside the stance foot (x of the stance ankle, y of the lifting foot), protruding ``height`` above
-    the belt, and then rides with the belt."""
+    the belt (with ``ramp`` > 0: ``height`` × min(t / ramp, 1), growing during the run), and then rides
+    with the belt."""
 
-    def __init__(self, rig: Rig, height: float, threshold: float):
+    def __init__(self, rig: Rig, height: float, threshold: float, ramp: float = 0.0):
         m = rig.model
-        self.height, self.threshold = height, threshold
+        self.height, self.threshold, self.ramp = height, threshold, ramp
         self.tm = treadmill_device(rig)
         self.mocap = [int(m.body_mocapid[rig.body_id(f"{s}_bump")]) for s in "lr"]
         self.ft = [rig.sensor_adr(f"{s}_leg_ft_force")[0] + 2 for s in "lr"]
@@ -200,9 +203,12 @@ class BumpPlacer:
                 other = self.ankle[1 - s]
                 self.x_belt[s] = data.site_xpos[other, 0] + 0.03 + travel  # beside the stance foot's centre
                 data.mocap_pos[self.mocap[s], 1] = data.site_xpos[self.ankle[s], 1]
-                data.mocap_pos[self.mocap[s], 2] = self.height - BUMP_HEIGHT
+                data.mocap_pos[self.mocap[s], 2] = self.height_at(data.time) - BUMP_HEIGHT
             self.loaded[s] = loaded
             data.mocap_pos[self.mocap[s], 0] = self.x_belt[s] - travel
+
+    def height_at(self, t: float) -> float:
+        return self.height * min(t / self.ramp, 1.0) if self.ramp > 0 else self.height
 
 
 class Operator:
@@ -484,6 +490,9 @@ class ComanWalk(Experiment):
         Param("drop_mm", 20.0, "mm", "initial height of the lowest sole point above the belt", 0.0, 200.0),
         Param("elbow_deg", -20.0, "deg", "constant elbow reference (planar)", -130.0, 0.0),
         Param("bump_height_m", 0.0, "m", "height of the swing-foot bumps (seed §III-D; 0: none)", 0.0, BUMP_HEIGHT),
+        Param("bump_ramp_s", 0.0, "s", "with > 0 the bumps grow linearly from 0 to bump_height_m over this time "
+              "within the run (the other reading of seed §III-D's 'their height linearly increases from 0 cm to "
+              "2 cm'); 0: full height from the first step", 0.0, 1e4),
         Param("bump_final_m", 0.02, "m", "bump height a campaign reaches in its last generation (seed: 2 cm)",
               0.0, BUMP_HEIGHT),
         Param("operator", False, "", "mode=3d: operator holding the wrists (lateral springs) and eq. (5) arm "
@@ -550,7 +559,7 @@ class ComanWalk(Experiment):
         if p["bump_height_m"] > 0:
             if not rig.params["bumps"]:
                 raise ValueError("bump_height_m > 0 needs the rig's bumps=true")
-            devices.append(BumpPlacer(rig, p["bump_height_m"], law.stance_threshold))
+            devices.append(BumpPlacer(rig, p["bump_height_m"], law.stance_threshold, p["bump_ramp_s"]))
         op = (Operator(rig, p["operator_stiffness"], p["operator_damping"], p["operator_balance"],
                        p["operator_balance_rate"], p["operator_follow_stiffness"], p["operator_follow_damping"])
               if operator else None)
@@ -603,6 +612,9 @@ class ComanWalk(Experiment):
         m["foot_roll_deg"] = float(np.median(roll)) if roll else math.nan
         weight = float(rig.model.body_subtreemass[rig.body_id("Waist")]) * 9.81
         m["flat_foot_slip_mm_s"] = flat_foot_slip(t, tr, w, 0.5 * weight) * 1e3
+        if p["bump_height_m"] > 0:  # the bump height of the run's last placement time (its fall, if it fell)
+            ramp = p["bump_ramp_s"]
+            m["bump_height_reached_m"] = p["bump_height_m"] * (min(walk / ramp, 1.0) if ramp > 0 else 1.0)
         mass = float(rig.model.body_subtreemass[rig.body_id("Waist")])
         dist_w = float(x_belt[w][-1] - x_belt[w][0]) if w.sum() > 10 else math.nan
         dt = rig.definition.control_period

@@ -205,3 +205,15 @@ def test_flat_foot_slip_counts_only_flat_loaded_feet():
           "probes/r_sole_over_belt": np.where(flat, 0.5, -0.004)}  # swings fast; creeps back 4 mm/s loaded
     assert flat_foot_slip(t, tr, np.ones_like(t, dtype=bool), 100.0) == pytest.approx(0.004)
     assert math.isnan(flat_foot_slip(t, tr, np.zeros_like(t, dtype=bool), 100.0))
+
+
+def test_bumps_can_grow_during_a_run():
+    """The other reading of seed §III-D ("their height linearly increases from 0 cm to 2 cm"): with
+    bump_ramp_s the bumps placed at time t protrude bump_height_m × t / ramp, up to bump_height_m."""
+    from experiments.coman_walk import BumpPlacer
+
+    pr = prepare(WALK, {"bump_height_m": 0.02, "bump_ramp_s": 60.0}, 0, 1.0)
+    bumps = next(d for d in pr.setup.devices if isinstance(d, BumpPlacer))
+    assert [bumps.height_at(t) for t in (0.0, 15.0, 30.0, 60.0, 90.0)] == pytest.approx([0.0, 0.005, 0.01, 0.02, 0.02])
+    flat = next(d for d in prepare(WALK, {"bump_height_m": 0.02}, 0, 1.0).setup.devices if isinstance(d, BumpPlacer))
+    assert flat.height_at(0.0) == flat.height_at(50.0) == 0.02
