@@ -589,7 +589,8 @@ class ComanWalk(Experiment):
                              "steps": int(len(td["l"]) + len(td["r"]))}
         x_belt = tr["probes/waist_x"] + tr["probes/belt_travel"]  # waist in the belt frame
         m["distance_m"] = float(x_belt[t <= walk][-1] - x_belt[0]) if t.size else 0.0
-        if w.sum() > 10:
+        enough = w.sum() * rig.definition.control_period >= 1.0  # speed and height over at least 1 s of walking
+        if enough:
             tw = t[w]
             m["mean_speed_m_s"] = float((x_belt[w][-1] - x_belt[w][0]) / (tw[-1] - tw[0]))
             m["mean_belt_speed_m_s"] = float(np.mean(tr["probes/belt_speed"][w]))
@@ -616,7 +617,7 @@ class ComanWalk(Experiment):
             ramp = p["bump_ramp_s"]
             m["bump_height_reached_m"] = p["bump_height_m"] * (min(walk / ramp, 1.0) if ramp > 0 else 1.0)
         mass = float(rig.model.body_subtreemass[rig.body_id("Waist")])
-        dist_w = float(x_belt[w][-1] - x_belt[w][0]) if w.sum() > 10 else math.nan
+        dist_w = float(x_belt[w][-1] - x_belt[w][0]) if enough else math.nan
         dt = rig.definition.control_period
         work = float(np.sum(tr["probes/motor_power_pos"][w]) * dt)
         e_met = float(np.sum(tr["controller/metabolic_power_w"][w]) * dt)
