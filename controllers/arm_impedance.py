@@ -14,6 +14,7 @@ import numpy as np
 
 STIFFNESS = (0.0, 500.0, 0.0)  # k_x, k_y, k_z [N/m], seed §III-C
 DAMPING = 0.1  # [N m s/rad] per joint, seed §III-C
+MIN_LEVER = 0.02  # [m] smallest arm lever (singular value of J) through which a wrist force is inferred
 
 
 class ArmImpedance:
@@ -25,7 +26,15 @@ class ArmImpedance:
         """Eq. (5): joint torques [N m] for a 3×n Jacobian [m/rad], positions [m], velocities [rad/s]."""
         return jac.T @ (self.K @ (np.asarray(x_des) - np.asarray(x))) - self.D * np.asarray(qd)
 
-    def wrist_force(self, jac: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """The Cartesian force [N] at the wrist whose Jacobian-transpose image is τ (least squares,
-        J^{T+} τ): the force the arm exerts on whatever holds the wrist (the seed's Fig. 4)."""
-        return np.linalg.lstsq(jac.T, tau, rcond=None)[0]
+    def wrist_force(self, jac: np.ndarray, x: np.ndarray, x_des: np.ndarray, qd: np.ndarray,
+                    min_lever: float = MIN_LEVER) -> np.ndarray:
+        """The Cartesian force [N] the arm exerts at the wrist under eq. (5), the seed's Fig. 4: the spring
+        term K_C (x_des − x) itself, plus the joint damping mapped to the wrist, J^{T+} (−D_J q̇).
+        Directions in which the arm's lever is below ``min_lever`` [m] (singular values of J, the
+        stretched elbow) are left out of the damping part: there the arm's structure, not its torques,
+        carries a force, and J^{T+} would turn a small damping torque into kilonewtons."""
+        spring = self.K @ (np.asarray(x_des) - np.asarray(x))
+        u, sigma, vt = np.linalg.svd(jac, full_matrices=False)
+        keep = sigma > min_lever
+        damping = u[:, keep] @ ((vt[keep] @ (-self.D * np.asarray(qd))) / sigma[keep])
+        return spring + damping

@@ -357,8 +357,9 @@ class ComanWalkControl:
             self._x_des = [self.arms.wrist(i)[0] for i in range(2)]
         for i, s in enumerate("LR"):
             x, jac = self.arms.wrist(i)
-            tau = self.impedance.torque(jac, x, self._x_des[i], v[self._arm_v[i]])
-            self.arm_force[i] = self.impedance.wrist_force(jac, tau)  # Fig. 4: the impedance's own force
+            qd = v[self._arm_v[i]]
+            tau = self.impedance.torque(jac, x, self._x_des[i], qd)
+            self.arm_force[i] = self.impedance.wrist_force(jac, x, self._x_des[i], qd)  # Fig. 4
             if self.arm_gravity:
                 tau = tau + self.arms.gravity_torque(i)
             for j, val in zip(("ShSag", "ShLat", "Elbj"), tau.tolist()):

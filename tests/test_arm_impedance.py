@@ -20,10 +20,25 @@ def test_static_wrist_force_is_the_cartesian_stiffness_times_the_error():
     err = np.array([0.03, -0.02, 0.05])
     tau = imp.torque(jac, np.zeros(3), err, np.zeros(3))
     # at rest the arm pushes exactly K_C (x_des - x): k_x = k_z = 0, k_y = 500 N/m (seed §III-C)
-    assert imp.wrist_force(jac, tau) == pytest.approx([0.0, -10.0, 0.0], abs=1e-9)
-    # moving, the only other term is the joint damping 0.1 N m s/rad
+    force = imp.wrist_force(jac, np.zeros(3), err, np.zeros(3))
+    assert force == pytest.approx([0.0, -10.0, 0.0], abs=1e-9)
+    assert jac.T @ force == pytest.approx(tau)  # the force whose joint-torque image is eq. (5)'s torque
+    # moving, the only other term is the joint damping 0.1 N m s/rad, J^T F = -D q̇ where J has leverage
     qd = np.array([0.5, -0.2, 0.3])
     assert imp.torque(jac, np.zeros(3), err, qd) - tau == pytest.approx(-DAMPING * qd)
+    if np.linalg.svd(jac, compute_uv=False).min() > 0.02:
+        moving = imp.wrist_force(jac, np.zeros(3), err, qd)
+        assert jac.T @ moving == pytest.approx(imp.torque(jac, np.zeros(3), err, qd))
+
+
+def test_wrist_force_leaves_out_directions_without_leverage():
+    """A stretched elbow: no lever along the arm. The damping torque cannot say what force the structure
+    carries along it, so that direction is left out (not amplified to kN); the spring term stays exact."""
+    imp = ArmImpedance()
+    jac = np.diag([0.3, 0.25, 0.001])  # 1 mm of lever along z
+    qd = np.array([0.0, 0.0, 2.0])  # moving only in the lever-less direction
+    force = imp.wrist_force(jac, np.zeros(3), np.array([0.0, 0.01, 0.0]), qd)
+    assert force == pytest.approx([0.0, 5.0, 0.0])
     assert STIFFNESS == (0.0, 500.0, 0.0)
 
 
@@ -72,8 +87,7 @@ def test_impedance_arm_forces_are_lateral_under_a_prescribed_wrist_motion():
         q_prev = d.qpos[qa].copy()
         if k == 0:
             continue
-        tau = imp.torque(J, d.site_xpos[site], x0, qd)
-        forces.append(imp.wrist_force(J, tau))
+        forces.append(imp.wrist_force(J, d.site_xpos[site], x0, qd))
     rms = np.sqrt(np.mean(np.square(forces), axis=0))
     assert rms[1] == pytest.approx(500.0 * 0.02 / math.sqrt(2), rel=0.1)  # the spring: 500 N/m × 2 cm
     assert rms[1] >= 50.0 * max(rms[0], rms[2])
