@@ -217,3 +217,21 @@ def test_bumps_can_grow_during_a_run():
     assert [bumps.height_at(t) for t in (0.0, 15.0, 30.0, 60.0, 90.0)] == pytest.approx([0.0, 0.005, 0.01, 0.02, 0.02])
     flat = next(d for d in prepare(WALK, {"bump_height_m": 0.02}, 0, 1.0).setup.devices if isinstance(d, BumpPlacer))
     assert flat.height_at(0.0) == flat.height_at(50.0) == 0.02
+
+
+def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral():
+    """The 3d set (models/coman/coman_walk_params_3d.json: mode=3d, operator, arm impedance) takes steps
+    for 8 s on the belt without falling (seed 1; it falls after 11 s), and the left arm's impedance
+    force is mostly lateral (seed Fig. 4: "two orders of magnitude"; here about one: model card)."""
+    from experiments.coman_walk import MODELS
+
+    params = json.loads((MODELS / "coman" / "coman_walk_params_3d.json").read_text())["params"]
+    pr = prepare(WALK, params, 1, 8.0)
+    assert pr.rig.params["mode"] == "3d" and pr.params["operator"]
+    result = pr.runner().run(8.0, pr.setup.initial_qpos)
+    m = WALK.metrics(result, pr.rig, pr.params)
+    assert not m["fell"] and m["steps"] >= 8
+    assert m["distance_m"] > 2.0  # forward in the belt frame
+    rms = m["arm_force_rms_l_n"]
+    assert rms["y"] > 10.0  # the operator balances through the arms
+    assert m["arm_lateral_to_sagittal"] >= 5.0
