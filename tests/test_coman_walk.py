@@ -221,12 +221,12 @@ def test_bumps_can_grow_during_a_run():
 
 def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral():
     """The 3d set (models/coman/coman_walk_params_3d.json: mode=3d, operator, arm impedance) takes steps
-    for 8 s on the belt without falling (seed 1; it falls after 11 s), and the left arm's impedance
+    for 8 s on the belt without falling (seed 0; it falls after 18.8 s), and the left arm's impedance
     force is mostly lateral (seed Fig. 4: "two orders of magnitude"; here about one: model card)."""
     from experiments.coman_walk import MODELS
 
     params = json.loads((MODELS / "coman" / "coman_walk_params_3d.json").read_text())["params"]
-    pr = prepare(WALK, params, 1, 8.0)
+    pr = prepare(WALK, params, 0, 8.0)
     assert pr.rig.params["mode"] == "3d" and pr.params["operator"]
     result = pr.runner().run(8.0, pr.setup.initial_qpos)
     m = WALK.metrics(result, pr.rig, pr.params)
