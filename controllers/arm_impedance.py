@@ -11,6 +11,7 @@ in planes parallel to the sagittal one), joint damping 0.1 N m s/rad on the thre
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 STIFFNESS = (0.0, 500.0, 0.0)  # k_x, k_y, k_z [N/m], seed §III-C
 DAMPING = 0.1  # [N m s/rad] per joint, seed §III-C
@@ -34,7 +35,24 @@ class ArmImpedance:
         stretched elbow) are left out of the damping part: there the arm's structure, not its torques,
         carries a force, and J^{T+} would turn a small damping torque into kilonewtons."""
         spring = self.K @ (np.asarray(x_des) - np.asarray(x))
-        u, sigma, vt = np.linalg.svd(jac, full_matrices=False)
-        keep = sigma > min_lever
-        damping = u[:, keep] @ ((vt[keep] @ (-self.D * np.asarray(qd))) / sigma[keep])
+        damping = _levered_force(np.ascontiguousarray(jac, dtype=np.float64), -self.D * np.asarray(qd, dtype=np.float64),
+                                 float(min_lever))
         return spring + damping
+
+
+@njit(cache=True)
+def _levered_force(jac, tau, min_lever):
+    """Σ over the singular directions of J with σ > min_lever of u (vᵀ τ) / σ: the force whose
+    Jacobian-transpose image is τ there (J^{T+} τ, truncated). A kernel: it runs every control tick for
+    both arms, and numpy's SVD call costs 5× the arithmetic."""
+    u, sigma, vt = np.linalg.svd(jac)
+    out = np.zeros(u.shape[0])
+    for k in range(sigma.size):
+        if sigma[k] > min_lever:
+            c = 0.0
+            for j in range(vt.shape[1]):
+                c += vt[k, j] * tau[j]
+            c /= sigma[k]
+            for i in range(u.shape[0]):
+                out[i] += u[i, k] * c
+    return out
