@@ -208,7 +208,12 @@ class BumpPlacer:
             data.mocap_pos[self.mocap[s], 0] = self.x_belt[s] - travel
 
     def height_at(self, t: float) -> float:
-        return self.height * min(t / self.ramp, 1.0) if self.ramp > 0 else self.height
+        return ramped_height(self.height, self.ramp, t)
+
+
+def ramped_height(height: float, ramp: float, t: float) -> float:
+    """A bump's height placed at time t: growing linearly to ``height`` over ``ramp`` s (0: at once)."""
+    return height * min(t / ramp, 1.0) if ramp > 0 else height
 
 
 class Operator:
@@ -612,12 +617,10 @@ class ComanWalk(Experiment):
         m["knee_stance_min_deg"] = float(np.median(knee_min)) if knee_min else math.nan
         m["swing_knee_max_deg"] = float(np.median(knee_swing)) if knee_swing else math.nan
         m["foot_roll_deg"] = float(np.median(roll)) if roll else math.nan
-        weight = float(rig.model.body_subtreemass[rig.body_id("Waist")]) * 9.81
-        m["flat_foot_slip_mm_s"] = flat_foot_slip(t, tr, w, 0.5 * weight) * 1e3
-        if p["bump_height_m"] > 0:  # the bump height of the run's last placement time (its fall, if it fell)
-            ramp = p["bump_ramp_s"]
-            m["bump_height_reached_m"] = p["bump_height_m"] * (min(walk / ramp, 1.0) if ramp > 0 else 1.0)
         mass = float(rig.model.body_subtreemass[rig.body_id("Waist")])
+        m["flat_foot_slip_mm_s"] = flat_foot_slip(t, tr, w, 0.5 * mass * 9.81) * 1e3
+        if p["bump_height_m"] > 0:  # the bump height at the end of the walk (its fall, if it fell)
+            m["bump_height_reached_m"] = ramped_height(p["bump_height_m"], p["bump_ramp_s"], walk)
         dist_w = float(x_belt[w][-1] - x_belt[w][0]) if enough else math.nan
         dt = rig.definition.control_period
         work = float(np.sum(tr["probes/motor_power_pos"][w]) * dt)
