@@ -216,6 +216,27 @@ def test_ray_backend_without_ray_is_bad_input(monkeypatch, tmp_path, capsys):
     assert main(["optimize", "--quiet"]) == 2
 
 
+def test_a_candidate_reappearing_under_new_scheduled_conditions_is_run_again(tmp_path, monkeypatch):
+    """The cache answers a re-appearing candidate only under its generation's own conditions: with an
+    experiment's campaign_overrides varying a fixed parameter per generation (seed 001's rising bumps,
+    a new noise draw), BBO's re-appearing elites are simulated again, and a resumed campaign still ends
+    where an uninterrupted one does."""
+    assert _cached_run(tmp_path / "plain") > 0  # without a schedule, elites come from the cache
+    monkeypatch.setattr(SQUAT, "campaign_overrides",
+                        lambda generation, generations, fixed: {"fc_switch_time": 0.1 * generation}, raising=False)
+    assert _cached_run(tmp_path / "scheduled") == 0
+    whole = json.loads((tmp_path / "scheduled" / "best.json").read_text())
+    killed = Campaign.create(tmp_path / "killed", squat_config(optimizer="bbo"))
+    with pytest.raises(KeyboardInterrupt):
+        killed.run(stop_after=6)
+    assert Campaign.resume(tmp_path / "killed").run()["cost"] == whole["cost"]
+
+
+def _cached_run(out):
+    Campaign.create(out, squat_config(optimizer="bbo")).run()
+    return _cached(out)
+
+
 def test_experiments_may_score_runs_that_stopped(tmp_path, monkeypatch):
     """A stopped run gets the worst cost, unless the experiment scores that status (a walker's fall
     is scored by how long it walked, as in seed 001's staged objective)."""

@@ -90,15 +90,18 @@ def campaign_config(experiment, *, optimizer: str, population: int | None, gener
                           duration=duration, timeout=timeout, options=dict(options or {}))
 
 
-def _key(params: Mapping[str, float]) -> str:
-    return json.dumps({k: float(v) for k, v in sorted(params.items())}, sort_keys=True)
+def _key(params: Mapping[str, float], overrides: Mapping[str, Any] | None = None) -> str:
+    """A finished evaluation's identity: its candidate, and the fixed parameters its generation's
+    schedule set (a candidate re-appearing under another bump height or noise draw is a new run)."""
+    return json.dumps({"params": {k: float(v) for k, v in sorted(params.items())}, "overrides": overrides or {}},
+                      sort_keys=True, default=str)
 
 
 class Campaign:
     def __init__(self, out_dir: Path, config: CampaignConfig, optimizer: Optimizer):
         self.out_dir, self.config, self.optimizer = Path(out_dir), config, optimizer
         self.space = config.space()
-        self._done: dict[str, float] = {}  # finished evaluations of this campaign: params -> cost
+        self._done: dict[str, float] = {}  # finished evaluations: _key(candidate, overrides) -> cost
 
     # -- creation --------------------------------------------------------------------------------
     @classmethod
@@ -129,9 +132,19 @@ class Campaign:
             optimizer = make_optimizer(config.optimizer, space, config.population, seed=config.seed,
                                        x0=space.from_dict(config.initial), **config.options)
         campaign = cls(out_dir, config, optimizer)
+        base_fixed = config.spec().fixed
         for line in _read_jsonl(out_dir / "evaluations.jsonl"):
-            campaign._done[_key(line["params"])] = float(line["cost"])
+            overrides = campaign._overrides(int(line["generation"]), base_fixed)
+            campaign._done[_key(line["params"], overrides)] = float(line["cost"])
         return campaign
+
+    def _overrides(self, generation: int, fixed: Mapping[str, Any]) -> dict[str, Any]:
+        """The fixed parameters an experiment varies with the generation (seed 001 §III-D: bumps rising
+        over the optimisation): its campaign_overrides(generation, generations, fixed), or none."""
+        from experiments import get_experiment
+
+        schedule = getattr(get_experiment(self.config.experiment), "campaign_overrides", None)
+        return dict(schedule(generation, self.config.generations, fixed)) if schedule is not None else {}
 
     # -- running ---------------------------------------------------------------------------------
     def run(self, *, workers: int = 1, backend: str = "local", address: str | None = None,
@@ -140,25 +153,19 @@ class Campaign:
         """Run the remaining generations; ``stop_after`` evaluations (for tests) simulates a kill."""
         base_spec = self.config.spec()
         runner = make_backend(backend, base_spec, workers, address)
-        # An experiment may vary fixed parameters with the generation (seed 001 §III-D: bumps rising
-        # over the optimisation): campaign_overrides(generation, generations, fixed) -> overrides.
-        from experiments import get_experiment
-
-        schedule = getattr(get_experiment(self.config.experiment), "campaign_overrides", None)
         bar = _bar(self.config.generations, self.optimizer.generation, self.config.experiment) if progress else None
         evaluated = 0
         try:
             while self.optimizer.generation < self.config.generations:
                 t0 = time.perf_counter()
-                if schedule is not None:
-                    extra = schedule(self.optimizer.generation, self.config.generations, base_spec.fixed)
-                    runner.spec = replace(base_spec, fixed={**base_spec.fixed, **extra})
+                extra = self._overrides(self.optimizer.generation, base_spec.fixed)
+                runner.spec = replace(base_spec, fixed={**base_spec.fixed, **extra})
                 x = self.optimizer.ask()
                 candidates = [self.space.to_dict(row) for row in x]
                 costs = np.full(len(candidates), np.nan)
                 tasks = []
                 for i, params in enumerate(candidates):
-                    previous = self._done.get(_key(params))
+                    previous = self._done.get(_key(params, extra))
                     if previous is not None:  # finished before a kill, or a re-appearing candidate
                         costs[i] = previous
                     else:
@@ -168,7 +175,7 @@ class Campaign:
                     costs[evaluation.index] = evaluation.cost
                     record = {"generation": self.optimizer.generation, **evaluation.to_json()}
                     _append(self.out_dir / "evaluations.jsonl", record)
-                    self._done[_key(evaluation.params)] = evaluation.cost
+                    self._done[_key(evaluation.params, extra)] = evaluation.cost
                     fresh += 1
                     evaluated += 1
                     if on_evaluation is not None:
