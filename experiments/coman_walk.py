@@ -57,6 +57,7 @@ from controllers.reflex_geyer_herr import GHReflexParams
 from leg_testbench.control import RigIO
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.gait import detect_events
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 from leg_testbench.treadmill import Treadmill
@@ -466,12 +467,6 @@ def initial_posture(p: Mapping[str, Any]) -> dict[str, float]:
     return q
 
 
-def stance_windows(t: np.ndarray, fz: np.ndarray, threshold: float, min_len: float = 0.1) -> list[tuple[int, int]]:
-    on = np.concatenate([[False], fz > threshold, [False]])
-    d = np.diff(on.astype(int))
-    starts, stops = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-    return [(a, b) for a, b in zip(starts, stops) if t[min(b, len(t) - 1)] - t[a] >= min_len]
-
 
 class ComanWalk(Experiment):
     name = "coman-walk"
@@ -610,7 +605,8 @@ class ComanWalk(Experiment):
         for s, J in (("l", "LKneeSag"), ("r", "RKneeSag")):
             knee = np.degrees(tr[f"true/{J}"])
             pitch = np.degrees(tr[f"probes/{s}_foot_pitch"])
-            wins = [(a, b) for a, b in stance_windows(t, fz[s], thr) if t[a] >= p["settle_s"] and t[min(b, len(t) - 1)] <= walk]
+            stances = detect_events(t, fz[s], thr).stances() if len(t) >= 3 else []
+            wins = [tuple(np.searchsorted(t, [a, b])) for a, b in stances if a >= p["settle_s"] and b <= walk]
             knee_min += [float(np.min(knee[a:b])) for a, b in wins]
             roll += [float(np.max(pitch[a:b])) for a, b in wins]
             knee_swing += [float(np.max(knee[b:c])) for (a, b), (c, _) in zip(wins[:-1], wins[1:])]

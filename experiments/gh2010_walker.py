@@ -39,6 +39,7 @@ import numpy as np
 from controllers.reflex_geyer_herr import MUSCLES, GeyerHerrController, GHReflexParams
 from leg_testbench.control import RigIO, SignalFrame
 from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.gait import detect_events
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
@@ -216,15 +217,9 @@ def touchdowns(t: np.ndarray, grf: np.ndarray, threshold: float, min_swing: floa
     """Times where the GRF rises above ``threshold`` after the foot has been unloaded for at least
     ``min_swing`` seconds (or from the start): contact chatter at toe-off or heel strike, a brief
     re-contact after lift-off, is not a new touch-down."""
-    on = grf > threshold
-    rises = np.flatnonzero(on[1:] & ~on[:-1]) + 1
-    falls = np.flatnonzero(~on[1:] & on[:-1]) + 1
-    out = []
-    for i in rises:
-        before = falls[falls < i]
-        if before.size == 0 or t[i] - t[before[-1]] >= min_swing:
-            out.append(t[i])
-    return np.array(out)
+    if len(t) < 3:
+        return np.array([])
+    return detect_events(t, grf, threshold, min_contact=0.0, min_gap=min_swing).heel_strikes
 
 
 class GH2010Walker(Experiment):

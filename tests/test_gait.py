@@ -43,6 +43,16 @@ def test_heel_strikes_and_toe_off_from_grf():
     assert 0.55 < (to - hs) / (hs2 - hs) < 0.7  # stance about 60-65 % of the cycle
 
 
+def test_stances_pair_heel_strikes_with_their_toe_offs():
+    t = np.arange(0.0, 3.0, 0.001)
+    fz = np.zeros_like(t)
+    for a, b in ((0.2, 0.9), (1.4, 2.1), (2.6, 3.1)):  # the last stance runs past the end
+        fz[(t >= a) & (t < b)] = 300.0
+    fz[(t >= 0.23) & (t < 0.25)] = 0.0  # a 20 ms heel bounce: not a new stance
+    stances = detect_events(t, fz, 20.0).stances()
+    assert np.allclose(stances, [(0.2, 0.9), (1.4, 2.1)], atol=1.5e-3)
+
+
 def test_events_need_a_full_cycle():
     t = np.linspace(0, 1, 101)
     fz = np.where((t > 0.2) & (t < 0.8), 700.0, 0.0)  # one contact only

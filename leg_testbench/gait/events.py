@@ -21,6 +21,15 @@ class GaitEvents:
     heel_strikes: np.ndarray  # [s]
     toe_offs: np.ndarray  # [s]
 
+    def stances(self) -> list[tuple[float, float]]:
+        """Complete stance phases as (heel strike, its toe-off) [s]."""
+        out = []
+        for a in self.heel_strikes:
+            after = self.toe_offs[self.toe_offs > a]
+            if after.size:
+                out.append((float(a), float(after[0])))
+        return out
+
     def cycles(self) -> list[tuple[float, float, float]]:
         """Full cycles as (heel strike, toe-off inside it, next heel strike) [s]."""
         out = []
