@@ -141,3 +141,20 @@ def test_arm_gravity_torque_is_mujocos_bias_force_at_rest():
             _, dadr, _ = _arm(rig, side)
             assert arms.gravity_torque(i) == pytest.approx(d.qfrc_bias[dadr], abs=1e-9)
             assert np.linalg.norm(d.qfrc_bias[dadr]) > 0.5  # the arm has weight to hold
+
+
+def test_torque_driven_arm_joints_carry_the_motors_reflected_inertia():
+    """arm_control=torque: ShSag, ShLat, Elbj are motors behind gears, so their joint-space inertia is the
+    links' plus arm_rotor_inertia (reflected rotor inertia); ShYaw (a servo) gains nothing."""
+    inertia = {}
+    for rotor in (0.0, 0.1):
+        rig = Rig(get_rig("coman"), {"mode": "3d", "arm_control": "torque", "arm_rotor_inertia": rotor})
+        m, d = rig.model, rig.data
+        mujoco.mj_forward(m, d)
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, full)
+        dofs = [rig.dof_adr(f"L{j}") for j in ("ShSag", "ShLat", "Elbj", "ShYaw")]
+        inertia[rotor] = full[dofs, dofs]
+    assert inertia[0.1][:3] - inertia[0.0][:3] == pytest.approx([0.1] * 3, abs=1e-12)
+    assert inertia[0.1][3] == pytest.approx(inertia[0.0][3], abs=1e-12)
+    assert inertia[0.0][2] < 0.05  # the forearm alone: the rotor more than triples the elbow's inertia

@@ -221,17 +221,22 @@ def test_bumps_can_grow_during_a_run():
 
 def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral():
     """The 3d set (models/coman/coman_walk_params_3d.json: mode=3d, operator, arm impedance) takes steps
-    for 8 s on the belt without falling (seed 0; it falls after 18.8 s), and the left arm's impedance
-    force is mostly lateral (seed Fig. 4: "two orders of magnitude"; here about one: model card)."""
+    for 8 s on the belt without falling (seed 0; it falls after 15.4 s), and the left arm's impedance
+    force is mostly lateral (seed Fig. 4: "two orders of magnitude"; here 55 over these 8 s). The
+    sagittal part is the joint damping's, so it grows when the arms swing about their joints: without
+    the motors' reflected inertia (arm_rotor_inertia=0, free links) the ratio falls below half."""
     from experiments.coman_walk import MODELS
 
     params = json.loads((MODELS / "coman" / "coman_walk_params_3d.json").read_text())["params"]
-    pr = prepare(WALK, params, 0, 8.0)
-    assert pr.rig.params["mode"] == "3d" and pr.params["operator"]
-    result = pr.runner().run(8.0, pr.setup.initial_qpos)
-    m = WALK.metrics(result, pr.rig, pr.params)
-    assert not m["fell"] and m["steps"] >= 8
-    assert m["distance_m"] > 2.0  # forward in the belt frame
-    rms = m["arm_force_rms_l_n"]
-    assert rms["y"] > 10.0  # the operator balances through the arms
-    assert m["arm_lateral_to_sagittal"] >= 5.0
+    ratio = {}
+    for rotor in (0.1, 0.0):
+        pr = prepare(WALK, {**params, "arm_rotor_inertia": rotor}, 0, 8.0)
+        assert pr.rig.params["mode"] == "3d" and pr.params["operator"]
+        result = pr.runner().run(8.0, pr.setup.initial_qpos)
+        m = WALK.metrics(result, pr.rig, pr.params)
+        assert not m["fell"] and m["steps"] >= 8
+        assert m["distance_m"] > 2.0  # forward in the belt frame
+        assert m["arm_force_rms_l_n"]["y"] > 10.0  # the operator balances through the arms
+        ratio[rotor] = m["arm_lateral_to_sagittal"]
+    assert ratio[0.1] >= 20.0
+    assert ratio[0.0] < 0.5 * ratio[0.1]

@@ -90,6 +90,10 @@ PARAMS = (
     Param("arm_control", "position", "", "'position': the arms' stiff servos; 'torque': ShSag, ShLat, Elbj "
           "torque-driven (<J>_torque, for eq. (5) impedance; no joint damping on them), ShYaw stays a servo",
           choices=("position", "torque")),
+    Param("arm_rotor_inertia", 0.1, "kg m^2", "arm_control=torque: the reflected motor inertia (armature) of the "
+          "torque-driven ShSag, ShLat, Elbj, link side (ESTIMATE, the figure of sea_rotor_inertia: the motor drives "
+          "the joint through its gear whatever the control law); the position servos stand for joint and motor "
+          "together", 0.0, 10.0),
     Param("bumps", False, "", "two trapezoidal bumps (one per foot lane) as mocap bodies, hidden under the belt "
           "until an experiment places them (seed 001 §III-D)"),
 )
@@ -149,7 +153,9 @@ def edit_spec(spec: mujoco.MjSpec, p: Mapping[str, Any]) -> None:
     if p["arm_control"] == "torque":
         for j in ARM_TORQUE_JOINTS:
             spec.delete(spec_element(spec, "actuator", f"{j}_position"))
-            spec_element(spec, "joint", j).damping[0] = 0.0
+            joint = spec_element(spec, "joint", j)
+            joint.damping[0] = 0.0
+            joint.armature = p["arm_rotor_inertia"]
             a = spec.add_actuator(name=f"{j}_torque", target=j, trntype=mujoco.mjtTrn.mjTRN_JOINT)
             a.set_to_motor()
             a.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
