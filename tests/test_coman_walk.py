@@ -240,3 +240,19 @@ def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral():
         ratio[rotor] = m["arm_lateral_to_sagittal"]
     assert ratio[0.1] >= 20.0
     assert ratio[0.0] < 0.5 * ratio[0.1]
+
+
+def test_bump_set_clears_bumps_that_stop_the_shipped_set():
+    """Seed §III-D: bumps under the swing foot force foot clearance. With bumps growing 0 -> 2 cm over
+    20 s (1 mm/s), the shipped set trips on one of about 1 cm (seed 0: at 9.4 s), while the set from the
+    bump campaign (models/coman/coman_walk_params_bumps.json) is still walking over 1.2 cm bumps at 12 s."""
+    from experiments.coman_walk import MODELS
+
+    reached = {}
+    for name in ("coman_walk_params.json", "coman_walk_params_bumps.json"):
+        params = json.loads((MODELS / "coman" / name).read_text())["params"]
+        pr = prepare(WALK, {**params, "bump_height_m": 0.02, "bump_ramp_s": 20.0}, 0, 12.0)
+        m = WALK.metrics(pr.runner().run(12.0, pr.setup.initial_qpos), pr.rig, pr.params)
+        reached[name] = (m["fell"], m["bump_height_reached_m"])
+    assert reached["coman_walk_params.json"][0] and reached["coman_walk_params.json"][1] < 0.012
+    assert reached["coman_walk_params_bumps.json"] == (False, pytest.approx(0.012, abs=1e-4))
