@@ -467,7 +467,6 @@ def initial_posture(p: Mapping[str, Any]) -> dict[str, float]:
     return q
 
 
-
 class ComanWalk(Experiment):
     name = "coman-walk"
     rig = "coman"
