@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 from scipy.spatial.transform import Rotation
 
-from controllers.reflex_geyer_herr import K_SMAX, K_SMIN, SIDES, TA, GeyerHerrController, GHReflexParams, reflex_step
+from leg_testbench.controllers.reflex_geyer_herr import K_SMAX, K_SMIN, SIDES, TA, GeyerHerrController, GHReflexParams, reflex_step
 from leg_testbench.muscles import gh_leg_muscles, scale_factors, scale_hill
 from leg_testbench.muscles.gh import gh_control_step
 from leg_testbench.muscles.scaling import ScaleFactors

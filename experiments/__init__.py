@@ -1,39 +1,36 @@
-"""Experiments: one module per experiment (rig + controller + protocol + metrics).
+"""The shipped rigs and experiments, one package per rig (``experiments/<rig>/``).
 
-A module here that defines ``EXPERIMENT`` (an :class:`leg_testbench.experiment.Experiment`) is an
-experiment; it is found by scanning the package, so adding one needs no registry edit.
+In each package ``rig.py`` defines ``RIG`` (a :class:`leg_testbench.rig.RigDefinition`) and every
+module that defines ``EXPERIMENT`` (an :class:`leg_testbench.experiment.Experiment`) is an
+experiment. They are found by scanning, so adding one needs no registry edit. The engine does not
+import this package by name: it finds it through the ``leg_testbench.plugins`` entry point
+(:mod:`leg_testbench.registry`).
 """
 
 from __future__ import annotations
 
 import pkgutil
-from functools import cache
 from importlib import import_module
 
-from leg_testbench.errors import BadInput
 
-
-@cache
-def _registry() -> dict:
-    found = {}
-    for info in pkgutil.iter_modules(__path__):
-        if info.ispkg:
+def _scan(attribute: str) -> list:
+    found = []
+    for package in pkgutil.iter_modules(__path__):
+        if not package.ispkg:
             continue
-        module = import_module(f"{__name__}.{info.name}")
-        experiment = getattr(module, "EXPERIMENT", None)
-        if experiment is not None:
-            if experiment.name in found:
-                raise RuntimeError(f"two experiments named {experiment.name!r}")
-            found[experiment.name] = experiment
+        pkg = import_module(f"{__name__}.{package.name}")
+        for info in pkgutil.iter_modules(pkg.__path__):
+            value = getattr(import_module(f"{pkg.__name__}.{info.name}"), attribute, None)
+            if value is not None:
+                found.append(value)
     return found
 
 
-def experiment_names() -> tuple[str, ...]:
-    return tuple(sorted(_registry()))
+def rigs() -> list:
+    """Every shipped rig definition."""
+    return _scan("RIG")
 
 
-def get_experiment(name: str):
-    registry = _registry()
-    if name not in registry:
-        raise BadInput(f"unknown experiment {name!r}; experiments: {', '.join(sorted(registry))}")
-    return registry[name]
+def experiments() -> list:
+    """Every shipped experiment."""
+    return _scan("EXPERIMENT")

@@ -65,8 +65,8 @@ def _best(fn, repeats: int) -> float:
 
 
 def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) -> dict[str, float]:
-    from experiments import get_experiment
-    from experiments.rigs import get_rig
+    from .registry import get_experiment
+    from .registry import get_rig
 
     definition = get_rig(rig_name)
     experiment = get_experiment(definition.bench_experiment)
@@ -167,7 +167,7 @@ def bench_optimizer(experiment: str = "int2bot-squat", duration: float = 2.0, ev
                     workers: int = 2) -> dict[str, float]:
     """Evaluations per second of a short rig evaluation: 1 worker, ``workers`` local processes, and
     (when Ray is installed) ``workers`` Ray tasks on a local Ray; each pool is warmed up first."""
-    from experiments import get_experiment
+    from .registry import get_experiment
 
     from .optimize.backends import EvaluationSpec, make_backend
 

@@ -46,9 +46,9 @@ def _load_params(path: str) -> dict[str, Any]:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    from controllers import controller_descriptions
-    from experiments import experiment_names, get_experiment
-    from experiments.rigs import get_rig, rig_names
+    from leg_testbench.controllers import controller_descriptions
+    from .registry import experiment_names, get_experiment
+    from .registry import get_rig, rig_names
 
     rigs = {name: get_rig(name).description for name in rig_names()}
     exps = {name: get_experiment(name) for name in experiment_names()}
@@ -71,7 +71,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from experiments import get_experiment
+    from .registry import get_experiment
 
     from .experiment import default_out_dir, run_experiment
 
@@ -107,7 +107,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     if args.resume:
         campaign = Campaign.resume(Path(args.resume))
     else:
-        from experiments import get_experiment
+        from .registry import get_experiment
 
         from .experiment import default_out_dir
         from .optimize.campaign import campaign_config
@@ -131,7 +131,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from experiments.rigs import get_rig, rig_names
+    from .registry import get_rig, rig_names
 
     from .bench import bench_optimizer, bench_rig
 

@@ -78,3 +78,41 @@ class SignalFrame(Mapping):
 
     def __len__(self) -> int:
         return len(self.names)
+
+
+@dataclass(frozen=True)
+class Slot:
+    """A named place for a controller in an experiment (DESIGN.md "Controller slots").
+
+    ``sensors`` are the entries of ``y`` the slot's controller reads: rig sensors and the protocol's
+    inputs (``reference/knee``, ...); ``actuators`` the commands it writes. ``None`` means all the
+    rig offers. ``period`` [s] is the shipped controller's sample time (None: the rig's).
+    """
+
+    name: str
+    description: str = ""
+    sensors: tuple[str, ...] | None = None
+    actuators: tuple[str, ...] | None = None
+    period: float | None = None
+
+
+@dataclass
+class ControllerContext:
+    """What a slot's controller factory is called with (``--controller FILE.py:NAME``)."""
+
+    slot: str
+    io: RigIO  # the slot's sensors (with the protocol's inputs) and actuators
+    params: Mapping  # the experiment's and the rig's resolved parameters
+    seed: int
+    period: float  # the slot's period (the shipped controller's)
+    _default: object = field(default=None, repr=False)
+
+    @property
+    def constants(self) -> Mapping[str, float]:
+        return self.io.constants
+
+    def default(self) -> Controller:
+        """A new instance of the shipped controller of this slot (to wrap or extend)."""
+        if self._default is None:
+            raise RuntimeError(f"slot {self.slot!r} has no shipped controller")
+        return self._default(self)

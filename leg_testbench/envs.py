@@ -234,7 +234,7 @@ def load(rig_name: str, overrides: Mapping[str, Any] | None = None, *, control_p
     ``seed``: seeds the sensor noise. ``task``: an :class:`EnvTask`-like object, or None.
     Bad names or values raise :class:`~leg_testbench.errors.BadInput`.
     """
-    from experiments.rigs import get_rig  # rig definitions live outside the engine
+    from .registry import get_rig  # rig definitions live outside the engine
 
     rig = Rig(get_rig(rig_name), overrides)
     model = rig.model

@@ -14,3 +14,11 @@ class SimulationFailed(RuntimeError):
     def __init__(self, status: str, message: str):
         super().__init__(message)
         self.status = status
+
+
+class ControllerFault(SimulationFailed):
+    """A controller raised, named an actuator it does not have or commanded NaN/inf (exit code 1,
+    summary.json status ``controller_error``)."""
+
+    def __init__(self, message: str):
+        super().__init__("controller_error", message)

@@ -118,7 +118,7 @@ def prepare(experiment: Experiment, overrides: Mapping[str, Any] | None = None, 
 
     ``rig_cache`` (a dict kept by the caller) reuses a compiled rig when the rig's own overrides
     are unchanged, so an optimiser's worker compiles its model once for many candidates."""
-    from experiments.rigs import get_rig  # rig registry lives with the experiments
+    from .registry import get_rig
 
     rig_def = get_rig(experiment.rig)
     exp_over, rig_over = split_overrides(experiment, rig_def, {**experiment.rig_defaults, **(overrides or {})})

@@ -1,6 +1,6 @@
 """Rig loading: a scene compiled through ``mujoco.MjSpec`` with named parameters applied first.
 
-A rig is described by a :class:`RigDefinition` (in ``experiments/rigs/``): the scene file, the
+A rig is described by a :class:`RigDefinition` (in ``experiments/<rig>/rig.py``): the scene file, the
 parameters a user may override with ``--set`` (each one edits the spec before compiling, so a length
 change moves bodies and inertias consistently), the sensors the controller sees and the drive limits.
 :class:`Rig` holds the compiled model and named handles; nothing outside this module needs indices.
@@ -16,7 +16,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from models import MODELS_DIR
+from leg_testbench.models import MODELS_DIR
 
 from .errors import BadInput
 

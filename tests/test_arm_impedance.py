@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.arm_impedance import DAMPING, STIFFNESS, ArmImpedance
-from experiments.rigs import get_rig
+from leg_testbench.controllers.arm_impedance import DAMPING, STIFFNESS, ArmImpedance
+from leg_testbench.registry import get_rig
 from leg_testbench.rig import Rig
 
 
@@ -97,7 +97,7 @@ def test_arm_kinematics_are_in_the_pelvis_origin_world_axes_frame_of_eq_5():
     """Seed §III-C: x and J of eq. (5) are taken in a frame "with the origin at the pelvis of the robot and
     oriented as the inertial base". With the floating base rolled 10° and yawed 30°, the position is the
     wrist's world offset from the pelvis, and J q̇ predicts its change (finite difference) in those axes."""
-    from experiments.coman_walk import ArmKinematics
+    from leg_testbench.experiments.coman.walk import ArmKinematics
 
     rig = Rig(get_rig("coman"), {"mode": "3d", "arm_control": "torque"})
     m, d = rig.model, rig.data
@@ -125,7 +125,7 @@ def test_arm_gravity_torque_is_mujocos_bias_force_at_rest():
     """The gravity compensation added to eq. (5) holds each arm's own weight: at rest it equals the
     joint-space gravity force MuJoCo's inverse dynamics gives (qfrc_bias with q̇ = 0) on the three
     controlled arm joints, in any posture."""
-    from experiments.coman_walk import ArmKinematics
+    from leg_testbench.experiments.coman.walk import ArmKinematics
 
     rig = Rig(get_rig("coman"), {"mode": "3d", "arm_control": "torque"})
     m, d = rig.model, rig.data

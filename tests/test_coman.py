@@ -9,9 +9,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments.coman_stand import EXPERIMENT as STAND
-from experiments.rigs import get_rig
-from experiments.rigs.coman import ACCESSORIES, JOINTS, SEA_JOINTS, STAND_HEIGHT
+from leg_testbench.experiments.coman.stand import EXPERIMENT as STAND
+from leg_testbench.registry import get_rig
+from leg_testbench.experiments.coman.rig import ACCESSORIES, JOINTS, SEA_JOINTS, STAND_HEIGHT
 from leg_testbench.experiment import prepare
 from leg_testbench.rig import Rig
 

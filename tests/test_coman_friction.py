@@ -2,7 +2,7 @@
 
 import pytest
 
-from experiments import get_experiment
+from leg_testbench.registry import get_experiment
 from leg_testbench.experiment import run_experiment
 
 

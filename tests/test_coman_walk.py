@@ -9,11 +9,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.coman_reflex import (FAST_TWITCH_PCT, TA, ComanReflex, coman_scale, muscle_masses, to_gh,
+from leg_testbench.controllers.coman_reflex import (FAST_TWITCH_PCT, TA, ComanReflex, coman_scale, muscle_masses, to_gh,
                                       trunk_pitch, umberger_power)
-from controllers.reflex_geyer_herr import GHReflexParams
-from experiments.coman_walk import EXPERIMENT as WALK
-from experiments.coman_walk import LEG_LENGTH, SHIPPED_FILE, staged_cost
+from leg_testbench.controllers.reflex_geyer_herr import GHReflexParams
+from leg_testbench.experiments.coman.walk import EXPERIMENT as WALK
+from leg_testbench.experiments.coman.walk import LEG_LENGTH, SHIPPED_FILE, staged_cost
 from leg_testbench.control import SignalFrame
 from leg_testbench.experiment import prepare
 from leg_testbench.muscles.gh import gh_control_step
@@ -150,7 +150,7 @@ def test_each_generation_draws_a_new_torque_noise_realisation():
     assert [WALK.campaign_overrides(g, 40, {})["noise_seed_offset"] for g in (0, 1, 7)] == [0, 1, 7]
     assert "noise_seed_offset" not in WALK.campaign_overrides(3, 40, {"noise_seed_offset": 0})
     seeds = [prepare(WALK, {"noise_seed_offset": k}, 2, 1.0) for k in (0, 5)]
-    from experiments.rigs.coman import sea_device
+    from leg_testbench.experiments.coman.rig import sea_device
     assert [sea_device(pr.rig).seed for pr in seeds] == [2, 7]
 
 
@@ -170,7 +170,7 @@ def test_operator_springs_pull_the_wrists_back_and_the_hands_follow_the_waist_dr
     """Operator (seed §IV-A): a spring k in world y at each wrist to the hand. The hands rest at the
     wrists' initial y; with balance g they move by −g δ when the waist drifts δ sideways, so a rigid
     drift δ of the whole robot is pulled back by k δ (1 + g) at each wrist."""
-    from experiments.coman_walk import Operator
+    from leg_testbench.experiments.coman.walk import Operator
 
     pr = prepare(WALK, {"mode": "3d", "operator": True, "arm_control": "torque"}, 0, 1.0)
     rig = pr.rig
@@ -193,7 +193,7 @@ def test_operator_springs_pull_the_wrists_back_and_the_hands_follow_the_waist_dr
 def test_flat_foot_slip_counts_only_flat_loaded_feet():
     """The slip metric: |sole speed over the belt| while a foot is flat and loaded. A foot rolling over its
     toes (pitch changing) or unloaded moves over the belt without slipping and must not count."""
-    from experiments.coman_walk import flat_foot_slip
+    from leg_testbench.experiments.coman.walk import flat_foot_slip
 
     t = np.arange(0.0, 2.0, 0.001)
     flat = t < 1.0
@@ -210,7 +210,7 @@ def test_flat_foot_slip_counts_only_flat_loaded_feet():
 def test_bumps_can_grow_during_a_run():
     """The other reading of seed §III-D ("their height linearly increases from 0 cm to 2 cm"): with
     bump_ramp_s the bumps placed at time t protrude bump_height_m × t / ramp, up to bump_height_m."""
-    from experiments.coman_walk import BumpPlacer
+    from leg_testbench.experiments.coman.walk import BumpPlacer
 
     pr = prepare(WALK, {"bump_height_m": 0.02, "bump_ramp_s": 60.0}, 0, 1.0)
     bumps = next(d for d in pr.setup.devices if isinstance(d, BumpPlacer))
@@ -225,7 +225,7 @@ def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral():
     force is mostly lateral (seed Fig. 4: "two orders of magnitude"; here 55 over these 8 s). The
     sagittal part is the joint damping's, so it grows when the arms swing about their joints: without
     the motors' reflected inertia (arm_rotor_inertia=0, free links) the ratio falls below half."""
-    from experiments.coman_walk import MODELS
+    from leg_testbench.experiments.coman.walk import MODELS
 
     params = json.loads((MODELS / "coman" / "coman_walk_params_3d.json").read_text())["params"]
     ratio = {}
@@ -246,7 +246,7 @@ def test_bump_set_clears_bumps_that_stop_the_shipped_set():
     """Seed §III-D: bumps under the swing foot force foot clearance. With bumps growing 0 -> 2 cm over
     20 s (1 mm/s), the shipped set trips on one of about 1 cm (seed 0: at 9.4 s), while the set from the
     bump campaign (models/coman/coman_walk_params_bumps.json) is still walking over 1.2 cm bumps at 12 s."""
-    from experiments.coman_walk import MODELS
+    from leg_testbench.experiments.coman.walk import MODELS
 
     reached = {}
     for name in ("coman_walk_params.json", "coman_walk_params_bumps.json"):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from dm_env import test_utils
 
-from experiments.rigs import get_rig
+from leg_testbench.registry import get_rig
 from leg_testbench import envs
 from leg_testbench.errors import BadInput
 from leg_testbench.rig import Rig
@@ -220,7 +220,7 @@ def test_matches_the_runner_under_a_constant_command():
 def test_rig_devices_run_and_their_actuators_are_not_actions():
     """COMAN's series-elastic loops are rig devices: the env leaves their motors and the treadmill
     belt out of the action spec, as the runner does, and runs the loops at every substep."""
-    from experiments.rigs import get_rig
+    from leg_testbench.registry import get_rig
     from leg_testbench.rig import Rig
     from leg_testbench.sim import commanded_actuators
 

@@ -7,10 +7,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.reflex_geyer_herr import GHReflexParams
-from experiments.gh2010_walker import EXPERIMENT as WALKER
-from experiments.gh2010_walker import FOUND_FILE, TUNABLE_GAINS, reflex_params, staged_cost
-from experiments.rigs.gh2010_walker import GH_SIGN, GHGroundContact, SoftJointLimits
+from leg_testbench.controllers.reflex_geyer_herr import GHReflexParams
+from leg_testbench.experiments.gh2010_walker.walker import EXPERIMENT as WALKER
+from leg_testbench.experiments.gh2010_walker.walker import FOUND_FILE, TUNABLE_GAINS, reflex_params, staged_cost
+from leg_testbench.experiments.gh2010_walker.rig import GH_SIGN, GHGroundContact, SoftJointLimits
 from leg_testbench.experiment import prepare
 
 
@@ -21,7 +21,7 @@ def walker():
 
 @pytest.mark.parametrize("name", ["muscle-isometric", "muscle-isokinetic", "vmr-step-size-study"])
 def test_muscle_experiments_hang_the_walker_by_default(name):
-    from experiments import get_experiment
+    from leg_testbench.registry import get_experiment
 
     exp = get_experiment(name)
     assert prepare(exp, {}, 0, 0.01).rig.params["mount"] == "hanging"
@@ -123,7 +123,7 @@ def test_gain_routes():
 
 def test_fused_sensor_tick_equals_the_python_step():
     """GeyerHerrController.step_sensors (one numba call from the sensor vector) = step(), bit for bit."""
-    from controllers.reflex_geyer_herr import GeyerHerrController
+    from leg_testbench.controllers.reflex_geyer_herr import GeyerHerrController
 
     rng = np.random.default_rng(3)
     a, b = GeyerHerrController(), GeyerHerrController()
@@ -146,7 +146,7 @@ def test_fused_sensor_tick_equals_the_python_step():
 
 
 def test_touchdowns_ignore_contact_chatter():
-    from experiments.gh2010_walker import touchdowns
+    from leg_testbench.experiments.gh2010_walker.walker import touchdowns
 
     t = np.arange(0, 3.0, 0.001)
     grf = np.zeros_like(t)

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from experiments import get_experiment
-from experiments.hip_robot_tracking import protocol_duration, roll_over_events, run_once, stride_windows
-from experiments.rigs import get_rig
-from experiments.rigs.hip_robot import SoleContactProbe, from_seed_vertical, linear_reflected_mass, to_seed_vertical
+from leg_testbench.registry import get_experiment
+from leg_testbench.experiments.hip_robot.tracking import protocol_duration, roll_over_events, run_once, stride_windows
+from leg_testbench.registry import get_rig
+from leg_testbench.experiments.hip_robot.rig import SoleContactProbe, from_seed_vertical, linear_reflected_mass, to_seed_vertical
 from leg_testbench.cli import main
 from leg_testbench.experiment import prepare, run_experiment
 from leg_testbench.rig import Rig

@@ -4,8 +4,8 @@ the DFs, at maximal PF (30°, the protocol's range) the DFs more than the PFs)."
 
 import pytest
 
-from experiments import get_experiment
-from experiments.indego_biodex import biodex_metrics, timeline
+from leg_testbench.registry import get_experiment
+from leg_testbench.experiments.indego_leg.biodex import biodex_metrics, timeline
 from leg_testbench.experiment import prepare
 
 

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from experiments.rigs import get_rig
-from experiments.rigs.indego_leg import EXO_MASS, EXO_TOTAL, WINTER, CuffProbe, Dynamometer, RelaxedHuman, SimulatedHuman
+from leg_testbench.registry import get_rig
+from leg_testbench.experiments.indego_leg.rig import EXO_MASS, EXO_TOTAL, WINTER, CuffProbe, Dynamometer, RelaxedHuman, SimulatedHuman
 from leg_testbench.rig import Rig
 from leg_testbench.sensing import SensorSuite
 from leg_testbench.sim import Runner
@@ -117,7 +117,7 @@ def test_plantarflexed_foot_rolls_over_the_mtp_joint():
     treadmill = Treadmill(0.0)
     pitch = math.radians(-25.0)  # ankle plantarflexion
     # the ball pad bottom sits 0.145 m ahead of and 0.090 m below the ankle: pelvis height that puts it on the belt
-    from experiments.rigs.indego_leg import SimulatedHuman as Human
+    from leg_testbench.experiments.indego_leg.rig import SimulatedHuman as Human
 
     leg = 0.429 + 0.4305
     drop = leg + 0.145 * math.sin(-pitch) + 0.090 * math.cos(pitch)

@@ -4,7 +4,7 @@ roller artifact from the plate under the walking leg."""
 import numpy as np
 import pytest
 
-from experiments import get_experiment
+from leg_testbench.registry import get_experiment
 from leg_testbench.experiment import prepare
 
 

@@ -6,10 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers.vmr import VMRAnkleController
-from experiments import indego_vmr_fit as fit
+from leg_testbench.controllers.vmr import VMRAnkleController
+from leg_testbench.experiments.indego_leg import vmr_fit as fit
 from leg_testbench.errors import BadInput
-from controllers import vmr_predict as vp
+from leg_testbench.controllers import vmr_predict as vp
 
 SUBJECT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "opensim_subject01"
 H = 1e-3  # coarser than the seed's 0.18 ms to keep the tests fast; data and fit use the same step

@@ -6,9 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from controllers.indego_phase_pd import Phase, PhasePDParams, phase_of, phase_pd_torque
-from experiments import get_experiment
-from experiments.indego_walk import walking_trial
+from leg_testbench.controllers.indego_phase_pd import Phase, PhasePDParams, phase_of, phase_pd_torque
+from leg_testbench.registry import get_experiment
+from leg_testbench.experiments.indego_leg.walk import walking_trial
 from leg_testbench.experiment import prepare
 from leg_testbench.gait import load_table
 from leg_testbench.gait.reference import BUILTIN_KINEMATICS
@@ -50,7 +50,7 @@ def test_passive_wearer_loads_the_belt_like_a_walking_person(trial):
     # vertical GRF peaks at 1.0-1.3 body weights and the ankle's plantarflexor moment at about
     # 1.2-1.8 N m/kg. The wearer (carrying the exo) is not tuned to either; its joints are an impedance
     # of the literature's quasi-stiffness around the reference plus the motion's inverse dynamics.
-    from experiments.rigs.indego_leg import BODY_MASS, EXO_TOTAL
+    from leg_testbench.experiments.indego_leg.rig import BODY_MASS, EXO_TOTAL
 
     late = trial["time"] > 1.0
     mass = BODY_MASS + EXO_TOTAL
@@ -107,7 +107,7 @@ def test_belt_pulse_response_is_causal_and_absent_without_the_pulse():
     after it, and the exo's hip torque responds; without the pulse the runs are identical. The phase PD
     is used: its torque follows the joint state, while the VMR's sits at the motors' 40 N m limit on the
     compliant wearer through most of the stride (model card), where no response is the right answer."""
-    from experiments.indego_walk import pulse_time
+    from leg_testbench.experiments.indego_leg.walk import pulse_time
 
     experiment = get_experiment("indego-walk")
     over = {"controller": "phase_pd", "perturbation_sd": 0.0, "settle_s": 1.0, "pulse_stride": 1}

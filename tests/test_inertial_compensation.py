@@ -92,7 +92,7 @@ def test_loader_reads_jittery_timestamps_and_names_what_is_wrong(tmp_path):
 
 def test_simulated_treadmill_experiment_recovers_the_roller_inertia(tmp_path):
     """Rig `treadmill` + perturbation: calibrated unloaded, applied to a trial with a 20 kg box."""
-    from experiments import get_experiment
+    from leg_testbench.registry import get_experiment
     from leg_testbench.experiment import run_experiment
 
     summary = run_experiment(get_experiment("treadmill-compensation"), out_dir=tmp_path, seed=0, duration=40.0,

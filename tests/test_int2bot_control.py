@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from controllers.computed_torque import critically_damped_gains
-from controllers.friction_compensation import FuzzyFrictionCompensation
-from experiments import get_experiment
+from leg_testbench.controllers.computed_torque import critically_damped_gains
+from leg_testbench.controllers.friction_compensation import FuzzyFrictionCompensation
+from leg_testbench.registry import get_experiment
 from leg_testbench.experiment import prepare
 
 SQUAT = get_experiment("int2bot-squat")

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from controllers.vibrotactile import BAND_HZ, VibrotactileFeedback
-from experiments.human_squat import HumanSquat, SkeletonTracker, frames_on_grid, motion_interval
-from experiments.int2bot_mirror import EXPERIMENT, pipeline, seed_range
-from experiments.rigs import get_rig
+from leg_testbench.controllers.vibrotactile import BAND_HZ, VibrotactileFeedback
+from leg_testbench.experiments.int2bot.human_squat import HumanSquat, SkeletonTracker, frames_on_grid, motion_interval
+from leg_testbench.experiments.int2bot.mirror import EXPERIMENT, pipeline, seed_range
+from leg_testbench.registry import get_rig
 from leg_testbench.experiment import prepare
 from leg_testbench.rig import Rig, resolve_params
 

@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.int2bot_model import Int2BotDynamics
-from experiments.rigs import get_rig
-from experiments.rigs.int2bot import SEED_SIGN, from_seed, to_seed
+from leg_testbench.controllers.int2bot_model import Int2BotDynamics
+from leg_testbench.registry import get_rig
+from leg_testbench.experiments.int2bot.rig import SEED_SIGN, from_seed, to_seed
 from leg_testbench.errors import BadInput
 from leg_testbench.rig import Rig
 

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from controllers.nussbaum import NussbaumAdaptive, NussbaumGains, nussbaum
+from leg_testbench.controllers.nussbaum import NussbaumAdaptive, NussbaumGains, nussbaum
 
 
 def test_nussbaum_function_is_zeta_squared_cos_zeta():

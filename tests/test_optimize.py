@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from experiments import get_experiment
+from leg_testbench.registry import get_experiment
 from leg_testbench.errors import BadInput
 from leg_testbench.optimize import FAILED_COST, ParameterSpace, make_optimizer
 from leg_testbench.optimize.bbo import migration_rates

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers import reflex_geyer_herr as rg
+from leg_testbench.controllers import reflex_geyer_herr as rg
 from leg_testbench.muscles import gh_leg_muscles
 
 PERIOD = 1e-3

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments import get_experiment
+from leg_testbench.registry import get_experiment
 from leg_testbench.experiment import prepare
 from leg_testbench.sim import Runner
 

@@ -6,13 +6,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from experiments.rigs import get_rig
+from leg_testbench.registry import get_rig
 from leg_testbench.cable import CablePair, Routing, capstan_friction_fraction
 from leg_testbench.errors import BadInput
 from leg_testbench.pressure import SolePressure
 from leg_testbench.rig import Rig
-from experiments.rigs.running_foot import PAD_AREA, REGIONS, pad_names
-from experiments.rigs.running_foot import shoe as shoe_figures
+from leg_testbench.experiments.running_foot.rig import PAD_AREA, REGIONS, pad_names
+from leg_testbench.experiments.running_foot.rig import shoe as shoe_figures
 
 DEF = get_rig("running_foot")
 

@@ -1,6 +1,6 @@
 """running-foot-shoe-test: a stiffer midsole gives a higher impact peak and loading rate (short run)."""
 
-from experiments import get_experiment
+from leg_testbench.registry import get_experiment
 from leg_testbench.experiment import prepare
 
 

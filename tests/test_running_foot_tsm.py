@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from experiments.running_foot_tsm import StaticPlant, reference, simulate_static_loop, tracking_metrics
+from leg_testbench.experiments.running_foot.tsm import StaticPlant, reference, simulate_static_loop, tracking_metrics
 
 # The seed's Fig. 3 shows y on top of y_r "after a few periods"; we read that as an error below 1 %
 # of the reference's 0.8 peak in the last 10 s (the seed gives no number).

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from experiments.rigs import get_rig
-from experiments.rigs.coman import SEA_JOINTS, STIFF_JOINTS, sea_device, sea_figures
+from leg_testbench.registry import get_rig
+from leg_testbench.experiments.coman.rig import SEA_JOINTS, STIFF_JOINTS, sea_device, sea_figures
 from leg_testbench.rig import Rig
 from leg_testbench.sea import SEAFigures, blocked_output_step, rise_time
 from leg_testbench.sensing import SensorSuite

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.sliding_mode import (LINEAR_GAINS, LINEAR_STAGE, ROTARY_GAINS, ROTARY_STAGE, SlidingMode,
+from leg_testbench.controllers.sliding_mode import (LINEAR_GAINS, LINEAR_STAGE, ROTARY_GAINS, ROTARY_STAGE, SlidingMode,
                                       SlidingModeGains)
 
 

@@ -11,7 +11,7 @@ import pytest
 from leg_testbench import treadmill as tm
 from leg_testbench.contact import ContactSensor
 from leg_testbench.errors import BadInput
-from models import MODELS_DIR
+from leg_testbench.models import MODELS_DIR
 
 G = 9.81
 DT = 0.001

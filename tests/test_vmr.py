@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers import vmr
+from leg_testbench.controllers import vmr
 
 
 def test_ankle_laws_as_printed():

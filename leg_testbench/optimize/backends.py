@@ -52,7 +52,7 @@ _RIG_CACHE: dict = {}
 
 def evaluate(spec: EvaluationSpec, index: int, params: Mapping[str, float]) -> Evaluation:
     """Run one candidate; any failure becomes FAILED_COST with the reason, never an exception."""
-    from experiments import get_experiment
+    from ..registry import get_experiment
 
     from ..experiment import prepare
 
@@ -168,11 +168,10 @@ class RayBackend:
 
 
 def _project_paths() -> list[str]:
-    import experiments
     import leg_testbench
 
-    paths = {os.path.dirname(os.path.dirname(os.path.abspath(m.__file__))) for m in (leg_testbench, experiments)}
-    return sorted(paths)
+    # the folder that holds the leg_testbench package (a source checkout or site-packages)
+    return [os.path.dirname(os.path.dirname(os.path.abspath(leg_testbench.__file__)))]
 
 
 def make_backend(kind: str, spec: EvaluationSpec, workers: int, address: str | None = None):

@@ -63,7 +63,7 @@ def campaign_config(experiment, *, optimizer: str, population: int | None, gener
                     timeout: float | None = None, options: Mapping[str, Any] | None = None) -> CampaignConfig:
     """A campaign over ``experiment.tunable``; the initial candidate is the nominal parameter set
     (the experiment's and rig's defaults, or a value fixed with --set for a tunable key)."""
-    from experiments.rigs import get_rig
+    from ..registry import get_rig
 
     from ..experiment import SCENE_PARAM, split_overrides
 
@@ -141,7 +141,7 @@ class Campaign:
     def _overrides(self, generation: int, fixed: Mapping[str, Any]) -> dict[str, Any]:
         """The fixed parameters an experiment varies with the generation (seed 001 §III-D: bumps rising
         over the optimisation): its campaign_overrides(generation, generations, fixed), or none."""
-        from experiments import get_experiment
+        from ..registry import get_experiment
 
         schedule = getattr(get_experiment(self.config.experiment), "campaign_overrides", None)
         return dict(schedule(generation, self.config.generations, fixed)) if schedule is not None else {}

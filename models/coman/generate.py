@@ -7,7 +7,7 @@ where every figure came from. What the CSV gives is copied as is: the kinematic 
 (``origin_xyz``/``origin_rpy`` in the parent link frame), joint axes, limits, link masses, COMs and
 inertias about the COM, and the flat foot box. What it does not give is marked ESTIMATE here and in
 README.md: the primitive shapes of the links (the URDF uses STL meshes, not shipped), the SEA motor
-side (rotor, spring) and the actuator gains; the rig (experiments/rigs/coman.py) sets those from its
+side (rotor, spring) and the actuator gains; the rig (experiments/coman/rig.py) sets those from its
 ``--set`` parameters before compiling, the numbers written here are the defaults.
 
 Structure (23 DOF as in the seed, §II-A):

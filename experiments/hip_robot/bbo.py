@@ -37,10 +37,10 @@ from leg_testbench.optimize.backends import EvaluationSpec, make_backend
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .hip_robot_control import CONTROL_PARAMS, N_FOURIER, REFERENCE_PARAMS, HipRobotController, build_reference
-from .hip_robot_tracking import (PROTOCOL_PARAMS, calibrate_centre, grf_metrics, initial_pose, protocol_duration,
+from .control import CONTROL_PARAMS, N_FOURIER, REFERENCE_PARAMS, HipRobotController, build_reference
+from .tracking import (PROTOCOL_PARAMS, calibrate_centre, grf_metrics, initial_pose, protocol_duration,
                                  reference_cycle, run_once)
-from .rigs.hip_robot import safety_check
+from .rig import safety_check
 
 BIAS_NAMES = ("thigh_bias", "vertical_bias")
 DELTA_NAMES = tuple(f"delta_a{k}" for k in range(1, N_FOURIER + 1))
@@ -189,7 +189,7 @@ class HipRobotBBO(Experiment):
     def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
         from leg_testbench.plots import convergence_plot
 
-        from .hip_robot_plots import bbo_reference_figure
+        from .plots import bbo_reference_figure
 
         s = self._state
         paths = []

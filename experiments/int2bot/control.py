@@ -13,13 +13,13 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from controllers.computed_torque import ComputedTorque
-from controllers.friction_compensation import FuzzyFrictionCompensation
-from controllers.int2bot_model import Int2BotDynamics
+from leg_testbench.controllers.computed_torque import ComputedTorque
+from leg_testbench.controllers.friction_compensation import FuzzyFrictionCompensation
+from leg_testbench.controllers.int2bot_model import Int2BotDynamics
 from leg_testbench.control import RigIO, SignalFrame
 from leg_testbench.rig import Param
 
-from .rigs.int2bot import SEED_SIGN
+from .rig import SEED_SIGN
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -75,7 +75,7 @@ class Int2BotTrackingController:
         v = y.values
         ia, ik, iva, ivk = self._idx
         q, qd = self._q, self._qd
-        q[0], q[1] = math.pi - v[ia], v[ik]  # natural -> seed convention (experiments.rigs.int2bot.to_seed)
+        q[0], q[1] = math.pi - v[ia], v[ik]  # natural -> seed convention (experiments.int2bot.rig.to_seed)
         qd[0], qd[1] = -v[iva], v[ivk]
         q_ref, qd_ref, qdd_ref = self.reference(t)
         tau = self.law.torque(q, qd, q_ref, qd_ref, qdd_ref)

@@ -110,7 +110,7 @@ class _PlateProbe:
 
 def find_shared_file() -> Path | None:
     """The shared slow unloaded trial beside the repository or the working directory, if there."""
-    for root in (Path(__file__).resolve().parents[2], Path.cwd().parent, Path.cwd()):
+    for root in (Path(__file__).resolve().parents[3], Path.cwd().parent, Path.cwd()):
         path = root / SHARED_FILE
         if path.is_file():
             return path

@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from controllers.vibrotactile import BAND_HZ, MODES, VibrotactileFeedback, static_knee_load_max
+from leg_testbench.controllers.vibrotactile import BAND_HZ, MODES, VibrotactileFeedback, static_knee_load_max
 from leg_testbench.control import RigIO, SignalFrame
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, Setup
@@ -51,7 +51,7 @@ from leg_testbench.sim import RunResult
 
 from .human_squat import (KNEE_RANGE_DEG, Generator, HumanSquat, MirrorPipeline, OrthosisEncoder,
                           SkeletonTracker, build_pipeline, motion_interval)
-from .int2bot_control import CONTROL_PARAMS, Int2BotTrackingController
+from .control import CONTROL_PARAMS, Int2BotTrackingController
 
 # Seed Fig. 6 / §V-B (camera at 1000 fps, one subject): durations and delays [s].
 SEED_FIG6 = {

@@ -46,8 +46,8 @@ from leg_testbench.experiment import Experiment, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .running_foot_control import CONTROL_PARAMS, RunningFootController, RunningGait
-from .rigs.running_foot import shoe
+from .control import CONTROL_PARAMS, RunningFootController, RunningGait
+from .rig import shoe
 
 PARK_Z = 0.25  # ankle height with the foot in the air [m]
 JOINTS = ("ankle", "mtpj")

@@ -21,13 +21,13 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from controllers.coman_posture import JointPD
+from leg_testbench.controllers.coman_posture import JointPD
 from leg_testbench.control import RigIO
 from leg_testbench.experiment import Experiment, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .rigs.coman import SEA_JOINTS, STIFF_JOINTS, sea_device, treadmill_device
+from .rig import SEA_JOINTS, STIFF_JOINTS, sea_device, treadmill_device
 
 FALL_HEIGHT = 0.35  # waist below this [m]: fallen
 

@@ -39,9 +39,9 @@ from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 from leg_testbench.treadmill import Treadmill
 
-from .indego_walk import GRAVITY, IndegoWalk
-from .rigs.indego_leg import EXO_TOTAL, SimulatedHuman
-from .treadmill_compensation import MOMENT_NOISE, NOISE_STREAM, compensate, compensation_plot
+from .walk import GRAVITY, IndegoWalk
+from .rig import EXO_TOTAL, SimulatedHuman
+from ..treadmill.compensation import MOMENT_NOISE, NOISE_STREAM, compensate, compensation_plot
 
 SAMPLE_RATE_HZ = 100.0  # seed §2.2: D-Flow records the plate at 100 Hz
 BELT = "belt_right"  # the walking leg's belt

@@ -27,12 +27,12 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from controllers.nussbaum import NussbaumAdaptive, NussbaumGains
-from controllers.pid import PID, PIDGains
+from leg_testbench.controllers.nussbaum import NussbaumAdaptive, NussbaumGains
+from leg_testbench.controllers.pid import PID, PIDGains
 from leg_testbench.control import RigIO, SignalFrame
 from leg_testbench.rig import Param
 
-from .rigs.running_foot import ANKLE_HEIGHT
+from .rig import ANKLE_HEIGHT
 
 STRIDE_S = 0.70
 CONTACT_FRACTION = 0.32

@@ -30,9 +30,9 @@ from leg_testbench.rig import Param, Rig
 from leg_testbench.sensing import SensorSuite
 from leg_testbench.sim import RunResult, Runner
 
-from .hip_robot_control import (CONTROL_PARAMS, M_TO_RAD, N_FOURIER, REFERENCE_PARAMS, HipRobotController,
+from .control import (CONTROL_PARAMS, M_TO_RAD, N_FOURIER, REFERENCE_PARAMS, HipRobotController,
                                 ReferenceTable, build_reference, reference_cycle)
-from .rigs.hip_robot import SoleContactProbe, safety_check
+from .rig import SoleContactProbe, safety_check
 
 PROTOCOL_PARAMS = (
     Param("calibrate_centre", True, "", "lower the centre of oscillation until peak GRF matches the reference (§3.5)"),
@@ -236,7 +236,7 @@ class HipRobotTracking(Experiment):
         return m
 
     def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
-        from .hip_robot_plots import tracking_figure
+        from .plots import tracking_figure
 
         return [tracking_figure(result, self._table, out_dir / "tracking.png",
                                 title=f"hip robot tracking, centre drop {self._centre * 1000:.1f} mm")]

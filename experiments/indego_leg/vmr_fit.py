@@ -73,19 +73,20 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
+import leg_testbench
 from leg_testbench.control import RigIO, SignalFrame
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, Setup
 from leg_testbench.gait import cycle_stats, detect_events, load_table
-from controllers import vmr_predict as vp
+from leg_testbench.controllers import vmr_predict as vp
 from leg_testbench.optimize import FAILED_COST, ParameterSpace
 from leg_testbench.optimize.pso import PSO
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .vmr_step_size_study import WINTER_NATURAL_DEG
+from ..gh2010_walker.vmr_step_size_study import WINTER_NATURAL_DEG
 
-PACKAGED_GRF = Path(__file__).resolve().parents[1] / "leg_testbench" / "data" / "normal_walking_grf.mot"
+PACKAGED_GRF = Path(leg_testbench.__file__).resolve().parent / "data" / "normal_walking_grf.mot"
 ANGLE_COLUMNS = ("hip_flexion_r", "knee_angle_r", "ankle_angle_r")  # natural order hip, knee, ankle
 MOMENT_COLUMN = "ankle_angle_r_moment"
 GRF_COLUMN = "ground_force_vy"

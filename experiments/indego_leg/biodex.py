@@ -52,7 +52,7 @@ from leg_testbench.muscles import VMRMuscles, vmr_leg_muscles
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .rigs.indego_leg import Dynamometer
+from .rig import Dynamometer
 
 KNEE_NEUTRAL = math.radians(45.0)  # exo knee flexion that is the virtual ankle's 0° (estimate)
 VMR_HIP, VMR_KNEE = 0.0, math.radians(45.0)  # the virtual leg's hip and knee (seed §5.1)

@@ -36,14 +36,15 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from controllers.reflex_geyer_herr import MUSCLES, GeyerHerrController, GHReflexParams
+from leg_testbench.controllers.reflex_geyer_herr import MUSCLES, GeyerHerrController, GHReflexParams
 from leg_testbench.control import RigIO, SignalFrame
 from leg_testbench.experiment import Experiment, Setup
 from leg_testbench.gait import detect_events
+from leg_testbench.models import MODELS_DIR
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .rigs.gh2010_walker import GH_SIGN, JOINTS, M_HAT, from_gh, to_gh
+from .rig import GH_SIGN, JOINTS, M_HAT, from_gh, to_gh
 
 # reference §4.5, GH inner angles [deg]
 INITIAL_GH_DEG = {"l_ankle": 85.0, "l_knee": 175.0, "l_hip": 175.0, "r_ankle": 90.0, "r_knee": 175.0, "r_hip": 140.0}
@@ -63,7 +64,7 @@ TUNABLE_GAINS = {
 GAIN_PARAMS = tuple(Param(k, float(getattr(_CODE, k)), "", f"reflex parameter {k} (controllers.reflex_geyer_herr."
                           f"GHReflexParams; the base set's value unless set)", lo, hi)
                     for k, (lo, hi) in TUNABLE_GAINS.items())
-FOUND_FILE = Path(__file__).resolve().parent.parent / "models" / "gh2010_walker" / "gh2010_walker_cmaes.json"
+FOUND_FILE = MODELS_DIR / "gh2010_walker" / "gh2010_walker_cmaes.json"
 
 
 def reflex_params(p: Mapping[str, Any]) -> GHReflexParams:

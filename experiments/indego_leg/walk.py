@@ -5,7 +5,7 @@ Rig ``indego_leg``, ``station=treadmill``.
 How the human walks (a design choice, not the seed's): the pelvis hangs over the right belt (x held by a
 soft spring, tilt servoed to the normative pelvis_tilt); the absent left leg is a vertical force on the
 pelvis (the normative right-foot GRF half a cycle later, scaled to the weight of wearer + exo). The
-wearer's hip, knee and ankle (:class:`~experiments.rigs.indego_leg.SimulatedHuman`) follow normative
+wearer's hip, knee and ankle (:class:`~experiments.indego_leg.rig.SimulatedHuman`) follow normative
 kinematics — hip and knee from the shipped OpenSim stride (``leg_testbench/data/normal_walking_ik.mot``),
 the ankle from Winter (1987) Table 3.32 natural cadence (:data:`WINTER_ANKLE_DEG`; the .mot has no ankle)
 — time-scaled so that the foot's mid-stance speed equals the mean belt speed. ``wearer=compliant``
@@ -51,8 +51,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from controllers.indego_phase_pd import IndegoPhasePD
-from controllers.vmr import DelayLine, VMRKneeHipParams, knee_hip_stimulation
+from leg_testbench.controllers.indego_phase_pd import IndegoPhasePD
+from leg_testbench.controllers.vmr import DelayLine, VMRKneeHipParams, knee_hip_stimulation
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, Setup, prepare
 from leg_testbench.gait import first_cycle, fit_periodic, load_table
@@ -64,7 +64,7 @@ from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 from leg_testbench.treadmill import Piecewise, Treadmill, as_profile
 
-from .rigs.indego_leg import EXO_TOTAL, CuffProbe, SimulatedHuman
+from .rig import EXO_TOTAL, CuffProbe, SimulatedHuman
 
 # Winter (1987) Table 3.32, natural cadence: ankle angle [deg, dorsiflexion > 0] every 2 % of the
 # stride from heel strike (../shared/data/winter1987, transcribed).

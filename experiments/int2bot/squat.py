@@ -21,7 +21,7 @@ from leg_testbench.experiment import Experiment, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .int2bot_control import CONTROL_PARAMS, Int2BotTrackingController
+from .control import CONTROL_PARAMS, Int2BotTrackingController
 
 KNEE_RANGE_DEG = (0.0, 110.0)  # φ, seed §V-A
 ANKLE_RANGE_DEG = (125.0, 180.0)  # ψ

@@ -50,24 +50,25 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from controllers.arm_impedance import ArmImpedance
-from controllers.coman_posture import JointPD
-from controllers.coman_reflex import ComanReflex, coman_scale
-from controllers.reflex_geyer_herr import GHReflexParams
+from leg_testbench.controllers.arm_impedance import ArmImpedance
+from leg_testbench.controllers.coman_posture import JointPD
+from leg_testbench.controllers.coman_reflex import ComanReflex, coman_scale
+from leg_testbench.controllers.reflex_geyer_herr import GHReflexParams
 from leg_testbench.control import RigIO
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, Setup
 from leg_testbench.gait import detect_events
+from leg_testbench.models import MODELS_DIR
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 from leg_testbench.treadmill import Treadmill
 
-from .coman_stand import PlaceFreeBase, standing_height
-from .gh2010_walker import TUNABLE_GAINS, touchdowns
-from .rigs.coman import (ARM_TORQUE_JOINTS, BUMP_HEIGHT, BUMP_HIDDEN_Z, SEA_JOINTS, STAND_HEIGHT, STIFF_JOINTS, sea_device,
+from .stand import PlaceFreeBase, standing_height
+from ..gh2010_walker.walker import TUNABLE_GAINS, touchdowns
+from .rig import (ARM_TORQUE_JOINTS, BUMP_HEIGHT, BUMP_HIDDEN_Z, SEA_JOINTS, STAND_HEIGHT, STIFF_JOINTS, sea_device,
                          treadmill_device)
 
-MODELS = Path(__file__).resolve().parent.parent / "models"
+MODELS = MODELS_DIR
 SHIPPED_FILE = MODELS / "coman" / "coman_walk_params.json"
 WALKER_FILE = MODELS / "gh2010_walker" / "gh2010_walker_cmaes.json"
 GH_ORDER = ("LAnkSag", "LKneeSag", "LHipSag", "RAnkSag", "RKneeSag", "RHipSag")  # ComanReflex joint order

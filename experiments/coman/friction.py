@@ -20,7 +20,7 @@ from typing import Any
 from leg_testbench.rig import Rig
 from leg_testbench.sim import RunResult
 
-from .coman_walk import ComanWalk
+from .walk import ComanWalk
 
 COMPARED = ("walk_time_s", "steps", "mean_speed_m_s", "step_length_m", "stride_time_s", "swing_knee_max_deg",
             "knee_stance_min_deg", "fell")

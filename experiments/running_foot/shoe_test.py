@@ -50,8 +50,8 @@ from leg_testbench.pressure import SolePressure
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .running_foot_control import CONTACT_FRACTION, CONTROL_PARAMS, STRIDE_S, RunningFootController, RunningGait
-from .rigs.running_foot import PAD_AREA, REGIONS, pad_names, shoe
+from .control import CONTACT_FRACTION, CONTROL_PARAMS, STRIDE_S, RunningFootController, RunningGait
+from .rig import PAD_AREA, REGIONS, pad_names, shoe
 
 JOINTS = ("ankle", "mtpj")
 

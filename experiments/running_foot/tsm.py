@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from controllers.nussbaum import NussbaumAdaptive, NussbaumGains, nussbaum
+from leg_testbench.controllers.nussbaum import NussbaumAdaptive, NussbaumGains, nussbaum
 from leg_testbench.control import RigIO
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, Setup

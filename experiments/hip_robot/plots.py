@@ -8,7 +8,7 @@ import numpy as np
 
 from leg_testbench.sim import RunResult
 
-from .hip_robot_control import ReferenceTable
+from .control import ReferenceTable
 
 
 def _plt():

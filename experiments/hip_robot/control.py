@@ -4,7 +4,7 @@
 
 This is the composition layer: it precomputes the reference at every control tick (the run's
 length is known: ``p["duration_s"]``), converts the rig's natural joint readings to the seed's
-coordinates (ballscrew radians for the vertical stage, experiments.rigs.hip_robot), calls the pure
+coordinates (ballscrew radians for the vertical stage, experiments.hip_robot.rig), calls the pure
 law of ``controllers/sliding_mode.py`` for each stage and converts the voltages back.
 
 Timeline: run time t = 0 is cycle time τ0 = start_phase x period (mid-swing: the foot starts
@@ -20,14 +20,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.sliding_mode import (LINEAR_GAINS, LINEAR_STAGE, ROTARY_GAINS, ROTARY_STAGE, SlidingMode,
+from leg_testbench.controllers.sliding_mode import (LINEAR_GAINS, LINEAR_STAGE, ROTARY_GAINS, ROTARY_STAGE, SlidingMode,
                                       SlidingModeGains)
 from leg_testbench.control import RigIO, SignalFrame
 from leg_testbench.errors import BadInput
 from leg_testbench.gait import GaitCycle, load_cycle
 from leg_testbench.rig import Param
 
-from .rigs.hip_robot import LEAD_M
+from .rig import LEAD_M
 
 M_TO_RAD = 2.0 * math.pi / LEAD_M  # ballscrew radians per metre of carriage travel
 N_FOURIER = 6  # Table X: M = 6, a0 = 0
@@ -179,7 +179,7 @@ class HipRobotController:
         v, vd, vdd, th, thd, thdd = self._ref
         values = y.values
         iz, ivz, it, ivt = self._idx
-        # natural -> seed: ballscrew rad, > 0 lowers (experiments.rigs.hip_robot.to_seed_vertical)
+        # natural -> seed: ballscrew rad, > 0 lowers (experiments.hip_robot.rig.to_seed_vertical)
         yv = -M_TO_RAD * values[iz]
         yvd = -M_TO_RAD * values[ivz]
         u1 = self.vertical.command(yv, yvd, v[k], vd[k], vdd[k])

@@ -1,0 +1,1 @@
+"""The coman rig: its definition (``rig``) and its experiments."""

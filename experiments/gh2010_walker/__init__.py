@@ -1,0 +1,1 @@
+"""The gh2010_walker rig: its definition (``rig``) and its experiments."""

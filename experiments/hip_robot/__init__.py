@@ -1,0 +1,1 @@
+"""The hip_robot rig: its definition (``rig``) and its experiments."""

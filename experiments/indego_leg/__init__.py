@@ -1,0 +1,1 @@
+"""The indego_leg rig: its definition (``rig``) and its experiments."""

@@ -1,0 +1,1 @@
+"""The int2bot rig: its definition (``rig``) and its experiments."""

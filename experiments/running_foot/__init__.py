@@ -1,0 +1,1 @@
+"""The running_foot rig: its definition (``rig``) and its experiments."""

@@ -1,0 +1,1 @@
+"""The treadmill rig: its definition (``rig``) and its experiments."""

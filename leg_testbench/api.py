@@ -1,0 +1,1 @@
+"""Python entry points (filled in below)."""

@@ -1,0 +1,119 @@
+"""Several slot controllers as the one controller the runner calls (DESIGN.md "Controller slots").
+
+Each slot sees only its own sensors and protocol inputs, in a frame of its own (refilled from the
+runner's frame by one ``np.take`` at each of its ticks), runs at its own period and writes only its
+own actuators. The bank ticks at the shortest slot period; a slot whose period is a multiple of it
+steps at every n-th tick and its commands are held in between.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .control import RigIO, SignalFrame, Slot
+from .errors import BadInput, ControllerFault
+
+
+def slot_io(io: RigIO, slot: Slot) -> RigIO:
+    """The part of a rig's IO (sensors and protocol inputs, actuators) that a slot is given."""
+    sensors = io.sensors if slot.sensors is None else tuple(io.sensor(n) for n in slot.sensors)
+    actuators = io.actuators if slot.actuators is None else tuple(io.actuator(n) for n in slot.actuators)
+    return RigIO(rig=io.rig, sensors=sensors, actuators=actuators, constants=io.constants)
+
+
+@dataclass
+class _Entry:
+    slot: Slot
+    controller: object
+    io: RigIO
+    frame: SignalFrame
+    index: np.ndarray  # positions of the slot's sensors in the runner's frame
+    every: int  # steps at every n-th bank tick
+    actuators: tuple[str, ...]
+    prefix: str
+
+
+class SlotBank:
+    """The controllers of all slots behind the Controller protocol."""
+
+    def __init__(self, slots: Sequence[Slot], controllers: Sequence, io: RigIO):
+        self.period = min(float(c.period) for c in controllers)
+        names = [s.name for s in io.sensors]
+        self._entries: list[_Entry] = []
+        owner: dict[str, str] = {}
+        for k, (slot, controller) in enumerate(zip(slots, controllers)):
+            sub = slot_io(io, slot)
+            ratio = float(controller.period) / self.period
+            every = int(round(ratio))
+            if abs(ratio - every) > 1e-6:
+                raise BadInput(f"slot {slot.name!r}: period {controller.period} s is not a multiple of the "
+                               f"shortest slot period {self.period} s")
+            acts = tuple(a.name for a in sub.actuators)
+            for a in acts:
+                if a in owner:
+                    raise BadInput(f"actuator {a!r} is in slots {owner[a]!r} and {slot.name!r}")
+                owner[a] = slot.name
+            frame = SignalFrame(tuple(s.name for s in sub.sensors))
+            index = np.array([names.index(n) for n in frame.names], dtype=np.intp)
+            # the main slot's signals keep the plain controller/<key> names
+            prefix = "" if k == 0 else f"{slot.name}/"
+            self._entries.append(_Entry(slot, controller, sub, frame, index, every, acts, prefix))
+        self._command: dict[str, float] = {a.name: 0.0 for a in io.actuators}
+        self._signals: dict[str, float] = {}
+        self._tick = 0
+
+    @property
+    def controllers(self) -> dict[str, object]:
+        return {e.slot.name: e.controller for e in self._entries}
+
+    def reset(self, io: RigIO) -> None:
+        self._tick = 0
+        for key in self._command:
+            self._command[key] = 0.0
+        for e in self._entries:
+            e.controller.reset(e.io)
+        self._signals = self._collect()
+
+    def step(self, t: float, y: SignalFrame) -> Mapping[str, float]:
+        command = self._command
+        for e in self._entries:
+            if self._tick % e.every:
+                continue
+            np.take(y.values, e.index, out=e.frame.values)
+            try:
+                out = e.controller.step(t, e.frame)
+            except Exception as exc:  # noqa: BLE001 - the slot's own fault, named as such
+                raise ControllerFault(f"slot {e.slot.name!r} at t={t:.4f} s: {type(exc).__name__}: {exc}") from exc
+            try:
+                for name in e.actuators:
+                    command[name] = out[name]
+            except (KeyError, TypeError):
+                raise ControllerFault(command_problem(out, e.actuators, f"slot {e.slot.name!r}")) from None
+            if len(out) != len(e.actuators):
+                raise ControllerFault(command_problem(out, e.actuators, f"slot {e.slot.name!r}"))
+        self._tick += 1
+        return command
+
+    def signals(self) -> Mapping[str, float]:
+        signals = self._signals
+        for e in self._entries:
+            for key, value in e.controller.signals().items():
+                signals[e.prefix + key] = value
+        return signals
+
+    def _collect(self) -> dict[str, float]:
+        return {e.prefix + k: v for e in self._entries for k, v in e.controller.signals().items()}
+
+
+def command_problem(command, actuators: Sequence[str], who: str) -> str:
+    """One line naming what is wrong with a controller's command mapping."""
+    if not isinstance(command, Mapping):
+        return f"{who}: step() returned {type(command).__name__}, not a mapping of actuator name -> command"
+    unknown = sorted(set(command) - set(actuators))
+    if unknown:
+        return f"{who}: unknown actuator {unknown[0]!r}; actuators: {', '.join(actuators)}"
+    missing = [a for a in actuators if a not in command]
+    return f"{who}: no command for actuator {missing[0]!r}; actuators: {', '.join(actuators)}"
