@@ -129,7 +129,7 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) ->
     runner.rig.reset(prepared.setup.initial_qpos)
     runner.controller.reset(runner.io)
     runner.sensors.reset(runner.rig.data)
-    ticks = int(round(duration / prepared.setup.controller.period))
+    ticks = int(round(duration / prepared.controller.period))
     frame = runner.frame
 
     def sensing() -> float:
@@ -159,7 +159,7 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3) ->
         "bare_replay_steps": float(replay_steps),
         "sensors_us_per_tick": sensors_s / ticks * us,
         "controller_us_per_tick": controller_s / ticks * us,
-        "physics_steps_per_tick": float(np.round(prepared.setup.controller.period / model.opt.timestep)),
+        "physics_steps_per_tick": float(np.round(prepared.controller.period / model.opt.timestep)),
     }
 
 

@@ -70,19 +70,26 @@ def cmd_list(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    from .registry import get_experiment
-
-    from .experiment import default_out_dir, run_experiment
-
-    experiment = get_experiment(args.experiment)
+def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     overrides: dict[str, Any] = _load_params(args.params) if args.params else {}
     overrides.update(_parse_sets(args.set))
+    return overrides
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from . import controller_spec
+    from .api import main_slot_name
+    from .experiment import default_out_dir, run_experiment
+    from .registry import get_experiment
+
+    experiment = get_experiment(args.experiment)
+    overrides = _overrides(args)
+    controllers = controller_spec.parse_assignments(args.controller, main_slot_name(experiment))
     out_dir = Path(args.out) if args.out else default_out_dir(experiment.name)
     show_progress = not args.quiet and sys.stderr.isatty()
     summary = run_experiment(experiment, out_dir=out_dir, overrides=overrides, seed=args.seed,
                              duration=args.duration, rerun=not args.no_rerun, mcap=not args.no_mcap,
-                             progress=show_progress)
+                             progress=show_progress, controllers=controllers)
     if not args.quiet:
         print(f"{experiment.name}: {summary['status']}  sim {summary['sim_time_s']:.2f} s in "
               f"{summary['wall_time_s']:.2f} s (x{summary['realtime_factor']:.1f} real time) -> {out_dir}")
@@ -94,6 +101,52 @@ def cmd_run(args: argparse.Namespace) -> int:
     if summary["status"] != "ok":
         print(f"leg-testbench: simulation failed: {summary.get('message', summary['status'])}", file=sys.stderr)
         return EXIT_FAILED
+    return EXIT_OK
+
+
+def cmd_describe(args: argparse.Namespace) -> int:
+    from .api import describe
+
+    info = describe(args.experiment, _parse_sets(args.set))
+    if args.json:
+        print(json.dumps(info, indent=2, default=str))
+        return EXIT_OK
+    print(f"{info['experiment']}  [rig {info['rig']}]  {info['description']}")
+    print(f"  default duration {info['duration_s']:g} s" + (f"; cost metric {info['cost_metric']}" if info["cost_metric"] else ""))
+    print("parameters (--set KEY=VALUE):")
+    for p in info["parameters"]:
+        bounds = f" [{p.get('low')}, {p.get('high')}]" if "low" in p or "high" in p else ""
+        choices = f" one of {p['choices']}" if "choices" in p else ""
+        unit = f" {p['unit']}" if p["unit"] else ""
+        print(f"  {p['name']} = {p['default']!r}{unit}{bounds}{choices}  ({p['scope']}) {p['description']}")
+
+    def limits(s):
+        lo, hi = s["low"], s["high"]
+        return f" [{lo:g}, {hi:g}]" if lo is not None and hi is not None else ""
+
+    print("controller slots (--controller [SLOT=]SPEC):")
+    for slot in info["slots"]:
+        print(f"  {slot['name']}{' (main)' if slot['main'] else ''}: period {slot['period_s']:g} s  {slot['description']}")
+        print("    reads:  " + ", ".join(f"{s['name']} [{s['unit']}]" for s in slot["sensors"]))
+        print("    writes: " + ", ".join(f"{a['name']} [{a['unit']}]{limits(a)}" for a in slot["actuators"]))
+    if info["inputs"]:
+        print("protocol inputs (entries of y):")
+        for i in info["inputs"]:
+            print(f"  {i['name']} [{i['unit']}] {i.get('description', '')}")
+    return EXIT_OK
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import compare
+    from .experiment import default_out_dir
+
+    out_dir = Path(args.out) if args.out else default_out_dir(f"compare-{args.experiment}")
+    report = compare(args.experiment, args.controller, seeds=args.seeds, workers=args.workers,
+                     overrides=_overrides(args), duration=args.duration, out_dir=out_dir,
+                     progress=not args.quiet and sys.stderr.isatty())
+    if not args.quiet:
+        print(report["table"])
+        print(f"-> {out_dir}")
     return EXIT_OK
 
 
@@ -183,10 +236,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--params", help="JSON object of parameter values (e.g. an optimiser's best.json)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter (after --params)")
+    p.add_argument("--controller", action="append", default=[], metavar="[SLOT=]SPEC",
+                   help="your controller for the main slot (or SLOT=SPEC for a named one): path/to/file.py:NAME, "
+                        "package.module:NAME or 'default'; repeat for several slots (see describe)")
     p.add_argument("--no-mcap", action="store_true")
     p.add_argument("--no-rerun", action="store_true")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("describe", help="an experiment's parameters, controller slots, their signals and limits")
+    p.add_argument("experiment")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="describe the experiment with this parameter set (slots may depend on it)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_describe)
+
+    p = sub.add_parser("compare", help="several controllers on the same seeds, side by side")
+    p.add_argument("experiment")
+    p.add_argument("--controller", action="append", default=[], metavar="[SLOT=]SPEC[,SLOT=SPEC]",
+                   help="one controller set to compare ('default' is the shipped one); give two or more")
+    p.add_argument("--seeds", type=int, default=5, help="run seeds 0..N-1 for each controller (default 5)")
+    p.add_argument("--workers", type=int, default=1, help="parallel runs (local processes)")
+    p.add_argument("--duration", type=float, help="simulated seconds per run (default: the experiment's)")
+    p.add_argument("--params", help="JSON object of parameter values for every run")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="parameter for every run")
+    p.add_argument("--out", help="output directory (default runs/compare-<experiment>-<timestamp>)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("optimize", help="optimise an experiment's tunable parameters")
     p.add_argument("experiment", nargs="?", help="experiment (not needed with --resume)")

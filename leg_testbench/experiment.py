@@ -1,8 +1,10 @@
-"""Experiments: a rig + a controller + a protocol + metrics, runnable from the command line.
+"""Experiments: a rig + controllers in named slots + a protocol + metrics, runnable from the command line.
 
-An :class:`Experiment` declares its own parameters (``--set`` keys, typed and bounded), builds the
-controller and devices for a rig, and turns a :class:`~leg_testbench.sim.RunResult` into metrics and
-plots. :func:`run_experiment` does the rest: resolving overrides, recording, ``summary.json``.
+An :class:`Experiment` declares its own parameters (``--set`` keys, typed and bounded), its controller
+slots (:class:`~leg_testbench.control.Slot`) and the protocol's inputs to them, builds the devices
+and the shipped controllers for a rig, and turns one run (:class:`RunContext`) into metrics and
+plots. :func:`run_experiment` does the rest: resolving overrides and controllers, recording,
+``summary.json``.
 """
 
 from __future__ import annotations
@@ -12,27 +14,56 @@ import math
 import platform
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .control import Controller
+from . import controller_spec
+from .control import Controller, ControllerContext, SignalInfo, Slot
 from .errors import BadInput
 from .rig import Param, Rig, RigDefinition, resolve_params
 from .sensing import SensorSuite
-from .sim import RunResult, Runner, SafetyCheck, combine_checks, joint_range_check
+from .sim import RunResult, Runner, SafetyCheck, combine_checks, joint_range_check, rig_io
+from .slots import SlotBank, slot_io
+
+ControllerFactory = Callable[[ControllerContext], Controller]
 
 
 @dataclass
 class Setup:
-    """What an experiment hands the runner."""
+    """What an experiment hands the runner.
 
-    controller: Controller
+    ``controllers`` maps each slot to the factory of its shipped controller (called with the slot's
+    :class:`ControllerContext`); ``inputs`` are the protocol's signals to the controllers
+    (:class:`~leg_testbench.sim.Input`). ``controller`` alone is the older form: one slot named
+    ``controller`` that reads every sensor. ``state`` holds what the protocol measured or built for this
+    one run (a calibration, a fitted model) for metrics() and plots(): never module-level state.
+    """
+
+    controller: Controller | None = None
     devices: Sequence = ()
     initial_qpos: Mapping[str, float] = field(default_factory=dict)
     safety: SafetyCheck | None = None
     probes: Sequence = ()  # experiment-side measurements to trace and record (see sim.Probe)
+    controllers: Mapping[str, ControllerFactory] = field(default_factory=dict)
+    inputs: Sequence = ()
+    state: dict[str, Any] = field(default_factory=dict)
+
+
+LEGACY_SLOT = Slot("controller", "the experiment's controller (all sensors, all actuators)")
+
+
+@dataclass
+class RunContext:
+    """One run, as metrics() and plots() see it: nothing of it lives on the experiment object."""
+
+    result: RunResult
+    rig: Rig
+    params: Mapping[str, Any]
+    setup: Setup
+    seed: int
+    baseline: RunResult | None = None
 
 
 class Experiment:
@@ -53,6 +84,22 @@ class Experiment:
     # Run statuses that still give a cost from metrics() (a walker's "fell": the staged objectives
     # of seed 001 score how long it walked); any other stopped run gets the optimiser's worst cost.
     scored_statuses: tuple[str, ...] = ()
+    # Controller slots, the first is the main one (``--controller SPEC`` replaces it); empty: one
+    # slot "controller" over all sensors and actuators. See slot_table() for rig-dependent slots.
+    slots: tuple[Slot, ...] = ()
+    # The protocol's inputs to the controllers (names in y, units, ranges).
+    inputs: tuple[SignalInfo, ...] = ()
+    # What `compare` overlays and summarises (trace columns; metric names). Empty: chosen for you.
+    main_signals: tuple[str, ...] = ()
+    main_metrics: tuple[str, ...] = ()
+
+    def slot_table(self, rig: Rig, p: Mapping[str, Any]) -> tuple[Slot, ...]:
+        """The slots of a run with these parameters (default: the class's ``slots``)."""
+        return self.slots or (LEGACY_SLOT,)
+
+    def input_table(self, rig: Rig, p: Mapping[str, Any]) -> tuple[SignalInfo, ...]:
+        """The protocol inputs of a run with these parameters (default: the class's ``inputs``)."""
+        return self.inputs
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         raise NotImplementedError
@@ -63,11 +110,10 @@ class Experiment:
         When given, run_experiment also runs the baseline (unrecorded) and hands it to metrics()."""
         return None
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
         raise NotImplementedError
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
         return []
 
 
@@ -98,24 +144,47 @@ class Prepared:
     setup: Setup
     sensors: SensorSuite
     seed: int
+    slots: tuple[Slot, ...] = ()
+    controllers: dict[str, Controller] = field(default_factory=dict)  # slot -> its controller
+    controller: Controller | None = None  # what the runner calls (one slot's, or a SlotBank)
+    specs: dict[str, str] = field(default_factory=dict)  # slot -> SPEC ("default" or the user's)
 
     def runner(self, recorder=None, progress=None) -> Runner:
         margin = self.rig.definition.joint_range_margin
         rig_safety = joint_range_check(self.rig.model, margin(self.rig.params)) if margin else None
-        return Runner(self.rig, self.setup.controller, sensors=self.sensors,
+        return Runner(self.rig, self.controller, sensors=self.sensors,
                       devices=self.rig.devices + tuple(self.setup.devices),
                       recorder=recorder, safety=combine_checks(rig_safety, self.setup.safety), progress=progress,
-                      probes=self.setup.probes)
+                      probes=self.setup.probes, inputs=self.setup.inputs)
 
     def config(self) -> dict[str, Any]:
         return {**self.rig.params, **self.params}
 
+    def context(self, result: RunResult, baseline: RunResult | None = None) -> RunContext:
+        return RunContext(result, self.rig, self.params, self.setup, self.seed, baseline)
+
+    def metrics(self, result: RunResult, baseline: RunResult | None = None) -> dict[str, Any]:
+        return self.experiment.metrics(self.context(result, baseline))
+
+
+def check_slots(experiment: Experiment, slots: Sequence[Slot], io: RigIO) -> None:
+    """A slot must name sensors, inputs and actuators the run has (an experiment's own mistake)."""
+    for slot in slots:
+        try:
+            slot_io(io, slot)
+        except KeyError as exc:
+            raise RuntimeError(f"{experiment.name}: slot {slot.name!r}: {exc.args[0]}") from None
+
 
 def prepare(experiment: Experiment, overrides: Mapping[str, Any] | None = None, seed: int = 0,
-            duration: float | None = None, rig_cache: dict | None = None) -> Prepared:
-    """Resolve overrides, build the rig and the experiment's setup. The experiment's parameters
-    ``p`` also carry ``duration_s``, the run's length, for protocols that precompute tables.
+            duration: float | None = None, rig_cache: dict | None = None,
+            controllers: Mapping[str, Any] | None = None) -> Prepared:
+    """Resolve overrides, build the rig, the experiment's setup and a controller for every slot.
+    The experiment's parameters ``p`` also carry ``duration_s``, the run's length, for protocols that
+    precompute tables.
 
+    ``controllers`` maps slot names to a SPEC string, a class or function, or "default" (see
+    :mod:`leg_testbench.controller_spec`); slots not named get their shipped controller.
     ``rig_cache`` (a dict kept by the caller) reuses a compiled rig when the rig's own overrides
     are unchanged, so an optimiser's worker compiles its model once for many candidates."""
     from .registry import get_rig
@@ -130,10 +199,44 @@ def prepare(experiment: Experiment, overrides: Mapping[str, Any] | None = None, 
         rig = Rig(rig_def, rig_over, scene=params["scene"] or None)
         if rig_cache is not None:
             rig_cache[key] = rig
+    slots = experiment.slot_table(rig, params)
+    chosen = dict(controllers or {})
+    unknown = sorted(set(chosen) - {s.name for s in slots})
+    if unknown:
+        raise BadInput(f"{experiment.name} has no controller slot {unknown[0]!r}; slots: "
+                       f"{', '.join(s.name for s in slots)} (main: {slots[0].name})")
     setup = experiment.setup(rig, params, seed)
-    period = float(setup.controller.period)
-    sensors = SensorSuite(rig.model, rig.sensor_specs, period, seed=seed)
-    return Prepared(experiment, rig, params, setup, sensors, seed)
+    factories = dict(setup.controllers)
+    if setup.controller is not None:
+        shipped = setup.controller
+        factories.setdefault(slots[0].name, lambda ctx: shipped)
+    missing = [s.name for s in slots if s.name not in factories]
+    if missing:
+        raise RuntimeError(f"{experiment.name}: setup() gave no controller for slot {missing[0]!r}")
+    inputs = tuple(info for source in setup.inputs for info in source.infos)
+    declared = tuple(experiment.input_table(rig, params))
+    if [i.name for i in inputs] != [i.name for i in declared]:
+        raise RuntimeError(f"{experiment.name}: setup() inputs {[i.name for i in inputs]} differ from the "
+                           f"declared {[i.name for i in declared]}")
+    devices = rig.devices + tuple(setup.devices)
+    full_params = {**rig.params, **params}
+    built: dict[str, Controller] = {}
+    sensors = None
+    for slot in slots:
+        period = float(slot.period or rig.definition.control_period)
+        if sensors is None:  # infos do not depend on the period; rebuilt below for the real one
+            sensors = SensorSuite(rig.model, rig.sensor_specs, period, seed=seed)
+            io = rig_io(rig, sensors, inputs, devices)
+            check_slots(experiment, slots, io)
+        ctx = ControllerContext(slot.name, slot_io(io, slot), full_params, seed, period, factories[slot.name])
+        built[slot.name] = controller_spec.build(chosen.get(slot.name), ctx)
+    controller = (built[slots[0].name] if len(slots) == 1 and slots[0].sensors is None and slots[0].actuators is None
+                  else SlotBank(slots, [built[s.name] for s in slots], io))
+    period = float(controller.period)
+    if period != sensors.period:
+        sensors = SensorSuite(rig.model, rig.sensor_specs, period, seed=seed)
+    specs = {s.name: controller_spec.describe_spec(chosen.get(s.name, controller_spec.DEFAULT)) for s in slots}
+    return Prepared(experiment, rig, params, setup, sensors, seed, tuple(slots), built, controller, specs)
 
 
 def versions() -> dict[str, str]:
@@ -148,18 +251,24 @@ def versions() -> dict[str, str]:
     return out
 
 
-def run_experiment(experiment: Experiment, *, out_dir: Path, overrides: Mapping[str, Any] | None = None,
+def run_experiment(experiment: Experiment, *, out_dir: Path | None, overrides: Mapping[str, Any] | None = None,
                    seed: int = 0, duration: float | None = None, rerun: bool = True, mcap: bool = True,
-                   progress: bool = False, plots: bool = True) -> dict[str, Any]:
-    """Run one experiment into out_dir; returns the summary (also written as summary.json)."""
+                   progress: bool = False, plots: bool = True, controllers: Mapping[str, Any] | None = None,
+                   keep_result: bool = False) -> dict[str, Any]:
+    """Run one experiment; returns the summary, also written as summary.json into out_dir (with the
+    recordings and plots). ``out_dir=None`` writes nothing. ``keep_result`` adds the RunResult
+    under the key ``"result"`` (not JSON; for the Python API)."""
     from .record import Recorder
 
     if duration is not None and not duration > 0:
         raise BadInput(f"--duration must be > 0, got {duration}")
-    prepared = prepare(experiment, overrides, seed, duration)
+    prepared = prepare(experiment, overrides, seed, duration, controllers=controllers)
     duration = prepared.params["duration_s"]
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+    else:
+        rerun = mcap = plots = False
     recorder = Recorder(out_dir, rerun=rerun, mcap=mcap, name=f"leg_testbench-{experiment.name}") if (rerun or mcap) else None
     bar = _progress_bar(duration, experiment.name) if progress else None
     try:
@@ -172,14 +281,16 @@ def run_experiment(experiment: Experiment, *, out_dir: Path, overrides: Mapping[
     baseline_overrides = experiment.baseline(prepared.params)
     # the comparison run also follows a run that stopped in a way the experiment scores (a fall)
     if baseline_overrides is not None and (result.status == "ok" or result.status in experiment.scored_statuses):
-        comparison = prepare(experiment, {**(overrides or {}), **baseline_overrides}, seed, duration)
+        comparison = prepare(experiment, {**(overrides or {}), **baseline_overrides}, seed, duration,
+                             controllers=controllers)
         baseline = comparison.runner().run(duration, comparison.setup.initial_qpos)
-    metrics = experiment.metrics(result, prepared.rig, prepared.params, baseline) if result.trace.t.size else {}
+    run = prepared.context(result, baseline)
+    metrics = experiment.metrics(run) if result.trace.t.size and result.status != "controller_error" else {}
     metrics = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in metrics.items()}
     summary = {
         "experiment": experiment.name,
         "rig": experiment.rig,
-        "controller": experiment.controller,
+        "controller": dict(prepared.specs),
         "status": result.status,
         "seed": seed,
         "sim_time_s": result.sim_time,
@@ -191,12 +302,15 @@ def run_experiment(experiment: Experiment, *, out_dir: Path, overrides: Mapping[
     }
     if result.message:
         summary["message"] = result.message
-    files = []
-    if plots and result.trace.t.size:
-        files = [p.name for p in experiment.plots(result, prepared.rig, prepared.params, out_dir)]
-    summary["files"] = sorted(files + [p.name for p in (recorder.paths.values() if recorder else [])]
-                              + ["summary.json"])
-    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    if out_dir is not None:
+        files = []
+        if plots and result.trace.t.size and result.status != "controller_error":
+            files = [p.name for p in experiment.plots(run, out_dir)]
+        summary["files"] = sorted(files + [p.name for p in (recorder.paths.values() if recorder else [])]
+                                  + ["summary.json"])
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    if keep_result:
+        summary["result"] = result
     return summary
 
 

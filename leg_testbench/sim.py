@@ -21,9 +21,10 @@ import numpy as np
 
 from .actuators import DriveLimits
 from .control import Controller, RigIO, SignalFrame, SignalInfo
-from .errors import SimulationFailed
+from .errors import ControllerFault, SimulationFailed
 from .rig import Rig
 from .sensing import SensorSuite
+from .slots import command_problem
 
 _SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 # MuJoCo resets the state (or zeroes a bad control) and counts a warning; any of these ends the run.
@@ -83,12 +84,33 @@ class Probe(Protocol):
     def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None: ...
 
 
+class Input(Protocol):
+    """A protocol input (DESIGN.md "Controller slots"): what the protocol gives a controller to do its
+    job (the squat reference and its derivatives, a gait phase, a belt speed set-point), read at every
+    control tick into ``y`` after the sensors, under its own names (``reference/knee``, ...), and traced
+    and recorded under the same names. ``infos`` gives each name's unit and range, as for a sensor."""
+
+    infos: tuple[SignalInfo, ...]
+
+    def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None: ...
+
+
 def commanded_actuators(model: mujoco.MjModel, names: Sequence[str], devices: Sequence) -> tuple[str, ...]:
     """The actuators a controller commands: all but those a device drives itself (treadmill belts,
     series-elastic motors, ...), which the runner must neither offer nor overwrite."""
     owned = {model.actuator(int(i)).name for d in devices if hasattr(d, "owned_actuators")
              for i in d.owned_actuators(model)}
     return tuple(n for n in names if n not in owned)
+
+
+def rig_io(rig: Rig, sensors: SensorSuite, inputs: Sequence[SignalInfo], devices: Sequence) -> RigIO:
+    """Everything a run offers its controllers: the rig's sensors, the protocol's inputs and the
+    actuators that no device drives itself."""
+    model = rig.model
+    commanded = commanded_actuators(model, rig.actuator_names(), devices)
+    return RigIO(rig=rig.name, sensors=sensors.infos + tuple(inputs),
+                 actuators=tuple(actuator_info(model, rig.actuator_id(n)) for n in commanded),
+                 constants=rig.constants)
 
 
 def joint_range_check(model: mujoco.MjModel, margin: float) -> SafetyCheck | None:
@@ -133,22 +155,24 @@ class Runner:
 
     def __init__(self, rig: Rig, controller: Controller, *, sensors: SensorSuite,
                  devices: Sequence = (), recorder=None, safety: SafetyCheck | None = None,
-                 progress: Callable[[float], None] | None = None, probes: Sequence[Probe] = ()):
+                 progress: Callable[[float], None] | None = None, probes: Sequence[Probe] = (),
+                 inputs: Sequence[Input] = ()):
         self.rig, self.controller, self.sensors = rig, controller, sensors
         self.probes = tuple(probes)
+        self.inputs = tuple(inputs)
+        input_infos = tuple(info for source in self.inputs for info in source.infos)
         self.devices = tuple(devices)
         self.recorder = recorder
         self.safety = safety
         self.progress = progress
         model = rig.model
-        self.command_names = commanded_actuators(model, rig.actuator_names(), self.devices)
-        self.io = RigIO(
-            rig=rig.name,
-            sensors=sensors.infos,
-            actuators=tuple(actuator_info(model, rig.actuator_id(n)) for n in self.command_names),
-            constants=rig.constants,
-        )
-        self.frame = SignalFrame(sensors.names)
+        self.io = rig_io(rig, sensors, input_infos, self.devices)
+        self.command_names = tuple(a.name for a in self.io.actuators)
+        self.frame = SignalFrame(sensors.names + tuple(i.name for i in input_infos))
+        self._input_slices, start = [], len(sensors.names)
+        for source in self.inputs:
+            self._input_slices.append((source, slice(start, start + len(source.infos))))
+            start += len(source.infos)
         self.drives = DriveLimits.for_actuators(model, self.command_names, rig.drives)
         self.hold = np.zeros(len(self.command_names))
         self._period = float(controller.period)
@@ -173,23 +197,38 @@ class Runner:
 
     def _tick(self, data: mujoco.MjData) -> None:
         t = data.time
-        self.sensors.read(data, self.frame.values)
-        command = self.controller.step(t, self.frame)
+        values = self.frame.values
+        self.sensors.read(data, values)
+        for source, where in self._input_slices:
+            source.read(t, data, values[where])
+        try:
+            command = self.controller.step(t, self.frame)
+        except SimulationFailed:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a controller's fault ends the run, not the program
+            raise ControllerFault(f"controller step at t={t:.4f} s: {type(exc).__name__}: {exc}") from exc
         hold = self.hold
         try:
             for i, name in enumerate(self.command_names):
                 hold[i] = command[name]
-        except KeyError as exc:
-            raise ValueError(f"controller gave no command for actuator {exc.args[0]!r}; "
-                             f"actuators: {list(self.command_names)}") from None
+        except (KeyError, TypeError):
+            raise ControllerFault(command_problem(command, self.command_names, "controller")) from None
+        if len(command) != len(self.command_names):
+            raise ControllerFault(command_problem(command, self.command_names, "controller"))
+        if not np.isfinite(hold).all():
+            i = int(np.flatnonzero(~np.isfinite(hold))[0])
+            raise ControllerFault(f"controller commanded {self.command_names[i]} = {hold[i]} at t={t:.4f} s")
         self._next_tick += self._period
         row = self._rows[self._n]
         row[0] = t
         row[1:self._off_cmd] = self.frame.values
         row[self._off_cmd:self._off_sig] = hold
         signals = self.controller.signals()
-        for j, key in enumerate(self._signal_keys, self._off_sig):
-            row[j] = signals[key]
+        try:
+            for j, key in enumerate(self._signal_keys, self._off_sig):
+                row[j] = signals[key]
+        except Exception as exc:  # noqa: BLE001 - signals() must keep the keys it had at reset
+            raise ControllerFault(f"controller signals() at t={t:.4f} s: {type(exc).__name__}: {exc}") from exc
         row[self._off_true:self._off_probe] = data.qpos[self._joint_qpos]
         for probe, (start, stop) in self._probe_slices:
             probe.read(t, data, row[start:stop])
@@ -206,16 +245,26 @@ class Runner:
         self.rig.reset(initial_qpos)
         for device in self.devices:
             device.reset(model, data)
-        self.controller.reset(self.io)
         self.sensors.reset(data)
-        signal_keys = tuple(self.controller.signals().keys())
+        for source in self.inputs:
+            if hasattr(source, "reset"):
+                source.reset(model, data)
+        reset_fault = None  # raised inside the loop below, so that the recordings open and close
+        try:
+            self.controller.reset(self.io)
+            signal_keys = tuple(self.controller.signals().keys())
+        except Exception as exc:  # noqa: BLE001
+            signal_keys = ()
+            reset_fault = exc if isinstance(exc, SimulationFailed) else ControllerFault(
+                f"controller reset: {type(exc).__name__}: {exc}")
         self._signal_keys = signal_keys
         names = (("time",) + tuple(f"sensors/{n}" for n in self.sensors.names)
+                 + tuple(info.name for source in self.inputs for info in source.infos)
                  + tuple(f"commands/{n}" for n in self.command_names)
                  + tuple(f"controller/{k}" for k in signal_keys)
                  + tuple(f"true/{j}" for j in self._joint_names)
                  + tuple(f"probes/{n}" for probe in self.probes for n in probe.names))
-        self._off_cmd = 1 + len(self.sensors.names)
+        self._off_cmd = 1 + len(self.frame.names)
         self._off_sig = self._off_cmd + len(self.command_names)
         self._off_true = self._off_sig + len(signal_keys)
         self._off_probe = self._off_true + len(self._joint_names)
@@ -246,6 +295,8 @@ class Runner:
         check_every = max(1, int(round(0.005 / model.opt.timestep)))
         progress_every = max(1, steps_total // 100)
         try:
+            if reset_fault is not None:
+                raise reset_fault
             self._active = True
             mujoco.set_mjcb_control(self._callback)
             step = mujoco.mj_step

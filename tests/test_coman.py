@@ -97,7 +97,7 @@ def test_modes_and_accessories():
 def stand():
     prepared = prepare(STAND, {}, 0, 2.5)
     result = prepared.runner().run(2.5, prepared.setup.initial_qpos)
-    return prepared, result, STAND.metrics(result, prepared.rig, prepared.params)
+    return prepared, result, prepared.metrics(result)
 
 
 def test_stands_on_the_stopped_belt_with_its_weight_on_the_plate(stand):

@@ -69,7 +69,7 @@ def _frame(pr, qpos: dict, qvel: dict):
     pr.sensors.reset(rig.data)
     f = SignalFrame(pr.sensors.names)
     pr.sensors.read(rig.data, f.values)
-    ctl = pr.setup.controller
+    ctl = pr.controller
     ctl.reset(pr.runner().io)
     return ctl, f.values
 
@@ -160,7 +160,7 @@ def test_shipped_parameters_walk_10_s_planar_forward_on_the_belt():
     shipped = json.loads(SHIPPED_FILE.read_text())["params"]
     assert {k: pr.params[k] for k in shipped} == pytest.approx(shipped)  # the defaults are the shipped set
     result = pr.runner().run(10.0, pr.setup.initial_qpos)
-    m = WALK.metrics(result, pr.rig, pr.params)
+    m = pr.metrics(result)
     assert not m["fell"]
     assert m["distance_m"] > 0.5  # forward in the belt frame
 
@@ -233,7 +233,7 @@ def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral():
         pr = prepare(WALK, {**params, "arm_rotor_inertia": rotor}, 0, 8.0)
         assert pr.rig.params["mode"] == "3d" and pr.params["operator"]
         result = pr.runner().run(8.0, pr.setup.initial_qpos)
-        m = WALK.metrics(result, pr.rig, pr.params)
+        m = pr.metrics(result)
         assert not m["fell"] and m["steps"] >= 8
         assert m["distance_m"] > 2.0  # forward in the belt frame
         assert m["arm_force_rms_l_n"]["y"] > 10.0  # the operator balances through the arms
@@ -252,7 +252,7 @@ def test_bump_set_clears_bumps_that_stop_the_shipped_set():
     for name in ("coman_walk_params.json", "coman_walk_params_bumps.json"):
         params = json.loads((MODELS / "coman" / name).read_text())["params"]
         pr = prepare(WALK, {**params, "bump_height_m": 0.02, "bump_ramp_s": 20.0}, 0, 12.0)
-        m = WALK.metrics(pr.runner().run(12.0, pr.setup.initial_qpos), pr.rig, pr.params)
+        m = pr.metrics(pr.runner().run(12.0, pr.setup.initial_qpos))
         reached[name] = (m["fell"], m["bump_height_reached_m"])
     assert reached["coman_walk_params.json"][0] and reached["coman_walk_params.json"][1] < 0.012
     assert reached["coman_walk_params_bumps.json"] == (False, pytest.approx(0.012, abs=1e-4))

@@ -38,7 +38,7 @@ def test_rig_figures_follow_the_tables():
 def walk():
     experiment = get_experiment("hip-robot-tracking")
     prepared = prepare(experiment, {"calibrate_centre": False, "centre_drop": CENTRE}, 0, 3.0)
-    cycle = prepared.setup.controller.table.cycle
+    cycle = prepared.controller.table.cycle
     duration = protocol_duration(cycle, prepared.params, 2)
     result, table = run_once(prepared.rig, prepared.params, cycle, duration, 0,
                              probes=(SoleContactProbe(prepared.rig.model),))
@@ -98,7 +98,7 @@ def test_heel_strikes_first_and_toe_leaves_last(walk):
 def test_safety_limits_stop_the_run(walk, override, reason):
     _, _, prepared = walk
     rig = Rig(get_rig("hip_robot"), override)
-    result, _ = run_once(rig, prepared.params, prepared.setup.controller.table.cycle, 2.0, 0)
+    result, _ = run_once(rig, prepared.params, prepared.controller.table.cycle, 2.0, 0)
     assert result.status == "safety_stop"
     assert reason in result.message
 

@@ -17,7 +17,7 @@ def noiseless():
     cal = prepare(exp, {**overrides, **exp.baseline(trial.params)}, seed=0, duration=8.0)
     baseline = cal.runner().run(8.0, cal.setup.initial_qpos)
     assert result.status == "ok" and baseline.status == "ok"
-    return exp.metrics(result, trial.rig, trial.params, baseline), trial, baseline
+    return trial.metrics(result, baseline), trial, baseline
 
 
 def test_unloaded_plate_reads_only_the_roller_inertia(noiseless):

@@ -90,7 +90,7 @@ def test_vertical_momentum_balance_over_whole_strides():
         def read(self, t, data, out):
             out[:] = data.actuator_force[acts]
 
-    runner = Runner(rig, prepared.setup.controller, sensors=prepared.sensors,
+    runner = Runner(rig, prepared.controller, sensors=prepared.sensors,
                     devices=rig.devices + tuple(prepared.setup.devices), probes=tuple(prepared.setup.probes) + (Support(),))
     result = runner.run(3 * ref.period + 0.01, prepared.setup.initial_qpos)
     assert result.status == "ok"

@@ -111,11 +111,11 @@ def test_robot_tracks_its_reference_and_does_not_stop_before_it(fast_run):
     prepared, result = fast_run
     assert result.status == "ok"
     tr, p = result.trace, prepared.params
-    m = EXPERIMENT.metrics(result, prepared.rig, p)
+    m = prepared.metrics(result)
     # Bound: computed torque with a matched model leaves the error from the encoder velocity
     # estimate's lag τ_v (the rig's low-pass): the D term then adds k_v τ_v q̈ to the commanded
     # acceleration, so |e| ≈ k_v τ_v |q̈_d| / k_p. Twice its mean over the run bounds the mean error.
-    qdd = prepared.setup.controller.table.qdd[: tr.t.size, 1]
+    qdd = prepared.controller.table.qdd[: tr.t.size, 1]
     tau_v = 1.0 / (2.0 * math.pi * prepared.rig.params["encoder_velocity_cutoff_hz"])
     bound = 2.0 * p["kv"] * tau_v / p["kp"] * np.mean(np.abs(qdd))
     error = np.abs(tr["true/knee"] - tr["controller/knee_reference"])
@@ -126,7 +126,7 @@ def test_robot_tracks_its_reference_and_does_not_stop_before_it(fast_run):
     # The knee reference lags the human at least by the tracker latency and less than the run allows.
     assert p["tracker_latency_s"] < m["reference_start_delay_s"] < 1.0
     # The vibrotactile command recorded in the trace is the law applied to the low-passed knee load.
-    load_max = prepared.setup.controller.feedback.load_max
+    load_max = prepared.controller.feedback.load_max
     expected = np.minimum(np.abs(tr["controller/knee_load_filtered"]) / load_max, 1.0)
     assert np.allclose(tr["controller/vibration_rf_amplitude"], expected, rtol=0, atol=1e-12)
     assert np.all(tr["controller/vibration_rf_frequency_hz"] == p["vibration_frequency_hz"])
@@ -136,10 +136,10 @@ def test_robot_tracks_its_reference_and_does_not_stop_before_it(fast_run):
 def test_same_seed_same_metrics_other_seed_other_noise(fast_run):
     prepared, result = fast_run
     again = prepare(EXPERIMENT, {"speed": "fast"}, seed=5)
-    m1 = EXPERIMENT.metrics(result, prepared.rig, prepared.params)
-    m2 = EXPERIMENT.metrics(again.runner().run(4.0, again.setup.initial_qpos), again.rig, again.params)
+    m1 = prepared.metrics(result)
+    m2 = again.metrics(again.runner().run(4.0, again.setup.initial_qpos))
     assert m1.keys() == m2.keys()
     for key in m1:
         assert m1[key] == m2[key] or (math.isnan(m1[key]) and math.isnan(m2[key])), key
-    other = prepare(EXPERIMENT, {"speed": "fast"}, seed=6).setup.controller.table.q
-    assert not np.array_equal(other, prepared.setup.controller.table.q)
+    other = prepare(EXPERIMENT, {"speed": "fast"}, seed=6).controller.table.q
+    assert not np.array_equal(other, prepared.controller.table.q)

@@ -9,7 +9,7 @@ def _metrics(stiffness_n_per_mm: float) -> dict:
     p = prepare(exp, {"shoe": "soft", "shoe_heel_stiffness_n_per_mm": stiffness_n_per_mm}, duration=1.5)
     result = p.runner().run(1.5, p.setup.initial_qpos)
     assert result.status == "ok", result.message
-    return exp.metrics(result, p.rig, p.params)
+    return p.metrics(result)
 
 
 def test_stiffer_midsole_gives_higher_impact_peak_and_loading_rate():

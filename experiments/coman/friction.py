@@ -12,6 +12,8 @@ never stretches, steps are shorter and slower, speed halves from 0.4 to 0.2 m/s)
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -37,17 +39,17 @@ class ComanFriction(ComanWalk):
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
         return {"joint_friction": 0.0}
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         # setup() ran for this run, then for the baseline: each metrics call reads its own records
         records = self._records[-2:] if baseline is not None else self._records[-1:]
         self._control, self._fall = records[0]
-        m = super().metrics(result, rig, p)
+        m = super().metrics(run)
         out = {k: m[k] for k in COMPARED}
         out["joint_friction_nm"] = rig.params["joint_friction"]
         if baseline is not None:
             self._control, self._fall = records[1]
-            b = super().metrics(baseline, rig, p)
+            b = super().metrics(replace(run, result=baseline, baseline=None))
             out.update({f"{k}_frictionless": b[k] for k in COMPARED})
 
             def pct(a, z):
@@ -58,8 +60,9 @@ class ComanFriction(ComanWalk):
             out["swing_knee_change_deg"] = m["swing_knee_max_deg"] - b["swing_knee_max_deg"]
         return out
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
-        return super().plots(result, rig, p, out_dir)
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
+        return super().plots(run, out_dir)
 
 
 EXPERIMENT = ComanFriction()

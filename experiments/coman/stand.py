@@ -23,7 +23,7 @@ import numpy as np
 
 from leg_testbench.controllers.coman_posture import JointPD
 from leg_testbench.control import RigIO
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
@@ -154,8 +154,8 @@ class ComanStand(Experiment):
         return Setup(controller=PostureControl(q, gains(p), p["kd"], rig.definition.control_period),
                      devices=devices, initial_qpos=pose, safety=fell, probes=(StandProbe(rig),))
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         tr = result.trace
         w = tr.t >= p["settle_s"]
         weight = float(rig.model.body_subtreemass[rig.body_id("Waist")] * -rig.model.opt.gravity[2])
@@ -174,7 +174,8 @@ class ComanStand(Experiment):
         m["grf_error_pct"] = 100.0 * (m["grf_mean_n"] - weight) / weight
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         import matplotlib.pyplot as plt
 
         tr = result.trace

@@ -56,7 +56,7 @@ from leg_testbench.controllers.coman_reflex import ComanReflex, coman_scale
 from leg_testbench.controllers.reflex_geyer_herr import GHReflexParams
 from leg_testbench.control import RigIO
 from leg_testbench.errors import BadInput
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.gait import detect_events
 from leg_testbench.models import MODELS_DIR
 from leg_testbench.rig import Param, Rig
@@ -574,8 +574,8 @@ class ComanWalk(Experiment):
         return Setup(controller=control, devices=tuple(devices), initial_qpos=pose, safety=fall,
                      probes=(WalkProbe(rig, rope, op),))
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         tr, t = result.trace, result.trace.t
         fall, control = self._fall, self._control
         end = float(t[-1]) if t.size else 0.0
@@ -636,7 +636,8 @@ class ComanWalk(Experiment):
                 m["arm_lateral_to_sagittal"] = float(rms[1] / max(rms[0], rms[2], 1e-12))
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import _figure
 
         tr, t = result.trace, result.trace.t

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from scipy.signal import sawtooth
 
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.muscles import vmr_leg_muscles
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
@@ -59,8 +59,8 @@ class MuscleIsokinetic(Experiment):
 
         return Setup(controller=KinematicMuscleControl(q_fun, u_fun, rig.definition.control_period, p["substeps"]))
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         tr = result.trace
         t, tau, q = tr.t, tr["controller/torque_ankle"], np.degrees(tr["controller/q_ankle"])
         half = 0.5 * p["duration_s"]
@@ -81,7 +81,8 @@ class MuscleIsokinetic(Experiment):
             m["df_stronger_at_max_pf"] = bool(abs(m["df_torque_at_max_pf_nm"]) > abs(m["df_torque_at_max_df_nm"]))
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         return [muscle_plot(result, out_dir / "forces_torques.png",
                             "Isokinetic: ankle sawtooth, PF then DF excited (seed 002 Fig. 5.2)", angles=True)]
 

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from leg_testbench.control import RigIO, SignalFrame
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.muscles import VMRMuscles, vmr_leg_muscles
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
@@ -130,8 +130,8 @@ class MuscleIsometric(Experiment):
         q_fun, u_fun = isometric_inputs(vmr_leg_muscles().names)
         return Setup(controller=KinematicMuscleControl(q_fun, u_fun, rig.definition.control_period, p["substeps"]))
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         names = vmr_leg_muscles().names
         m: dict[str, Any] = {}
         ok = True
@@ -153,7 +153,8 @@ class MuscleIsometric(Experiment):
                 m[label] = value_at(result, "controller/torque_ankle", t0)
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         return [muscle_plot(result, out_dir / "forces_torques.png", "Isometric: step excitations (seed 002 Fig. 3.5/5.1)")]
 
 

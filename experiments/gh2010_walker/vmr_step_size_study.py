@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.muscles import vmr_leg_muscles
 from leg_testbench.muscles import vmr as vmr_kernels
 from leg_testbench.rig import Param, Rig
@@ -173,8 +173,8 @@ class VMRStepSizeStudy(Experiment):
         u_fun = lambda t: excitations(np.array([t]), names)[0]
         return Setup(controller=KinematicMuscleControl(q_fun, u_fun, rig.definition.control_period, 5))
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         study = step_size_study(p["study_duration_s"], p["stride_s"])
         rows = study["rows"]
         by = {r["step_ms"]: r for r in rows}
@@ -195,7 +195,8 @@ class VMRStepSizeStudy(Experiment):
         self._last_study = study
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import _figure
 
         study = getattr(self, "_last_study", None) or step_size_study(p["study_duration_s"], p["stride_s"])

@@ -38,7 +38,7 @@ import numpy as np
 
 from leg_testbench.controllers.reflex_geyer_herr import MUSCLES, GeyerHerrController, GHReflexParams
 from leg_testbench.control import RigIO, SignalFrame
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.gait import detect_events
 from leg_testbench.models import MODELS_DIR
 from leg_testbench.rig import Param, Rig
@@ -253,8 +253,8 @@ class GH2010Walker(Experiment):
         self._fall = check  # metrics() of the same run reads its fall time
         return check
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         tr = result.trace
         t = tr.t
         fall = getattr(self, "_fall", None)
@@ -280,7 +280,8 @@ class GH2010Walker(Experiment):
         m["stride_time_s"] = float(np.mean(np.diff(late))) if len(late) >= 2 else math.nan
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import _figure
 
         tr = result.trace

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from leg_testbench.errors import BadInput
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.optimize import FAILED_COST, ParameterSpace, make_optimizer
 from leg_testbench.optimize.backends import EvaluationSpec, make_backend
 from leg_testbench.rig import Param, Rig
@@ -156,8 +156,8 @@ class HipRobotBBO(Experiment):
         return Setup(controller=HipRobotController(table, final, period), initial_qpos=initial_pose(table),
                      safety=safety_check(rig.model, rig.params))
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         s = self._state
         ph = s["phases"]
         initial = ph["1.1"]["initial_cost"]
@@ -186,7 +186,8 @@ class HipRobotBBO(Experiment):
         }
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import convergence_plot
 
         from .plots import bbo_reference_figure

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sensing import SensorSuite
 from leg_testbench.sim import RunResult, Runner
@@ -227,15 +227,16 @@ class HipRobotTracking(Experiment):
         return Setup(controller=HipRobotController(table, params, period), initial_qpos=initial_pose(table),
                      safety=safety_check(rig.model, rig.params), probes=(SoleContactProbe(rig.model),))
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         m = grf_metrics(result, self._table, p)
         m["centre_drop_m"] = self._centre
         m["calibration_runs"] = len(self._calibration)
         m["stride_time_s"] = self._table.cycle.period
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         from .plots import tracking_figure
 
         return [tracking_figure(result, self._table, out_dir / "tracking.png",

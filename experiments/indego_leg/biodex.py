@@ -47,7 +47,7 @@ from scipy import signal
 
 from leg_testbench.control import RigIO
 from leg_testbench.errors import BadInput
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.muscles import VMRMuscles, vmr_leg_muscles
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
@@ -257,11 +257,12 @@ class IndegoBiodex(Experiment):
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
         return {"motor_on": False} if p["motor_on"] else None
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         return biodex_metrics(result, baseline, timeline(p))
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         return biodex_plots(result, timeline(p), out_dir)
 
 

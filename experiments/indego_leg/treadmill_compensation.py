@@ -33,7 +33,7 @@ import numpy as np
 from scipy import signal
 
 from leg_testbench.errors import BadInput
-from leg_testbench.experiment import Setup
+from leg_testbench.experiment import RunContext, Setup
 from leg_testbench.inertial_compensation import Compensation, Trial
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
@@ -132,8 +132,8 @@ class IndegoTreadmillCompensation(IndegoWalk):
         trial, true = sampled_trial(result, p, seeds.get("trial", (NOISE_STREAM, 0, 0)), "simulated trial (leg walking)")
         return compensate(cal, trial, p, reference=true)
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         c = self.compensation(result, p, baseline)
         m = c.metrics()
         tr = result.trace
@@ -145,7 +145,8 @@ class IndegoTreadmillCompensation(IndegoWalk):
         self._last = (id(result), c)
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         key, c = getattr(self, "_last", (None, None))
         return [compensation_plot(c, out_dir, "under the walking leg")] if key == id(result) else []
 

@@ -76,7 +76,7 @@ from scipy import signal
 import leg_testbench
 from leg_testbench.control import RigIO, SignalFrame
 from leg_testbench.errors import BadInput
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.gait import cycle_stats, detect_events, load_table
 from leg_testbench.controllers import vmr_predict as vp
 from leg_testbench.optimize import FAILED_COST, ParameterSpace
@@ -525,8 +525,8 @@ class IndegoVMRFit(Experiment):
         a = self.analyse(p, seed)
         return Setup(controller=ReplayControl(a.problem, a.predicted, a.activation, rig.definition.control_period))
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         a = self._latest()
         s, fit = a.stats, a.fit
         n_cycles = int(s.measured.shape[0])
@@ -574,7 +574,8 @@ class IndegoVMRFit(Experiment):
                 m[f"truth_{k}"] = v
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import _figure
 
         a = self._latest()

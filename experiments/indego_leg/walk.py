@@ -54,7 +54,7 @@ import numpy as np
 from leg_testbench.controllers.indego_phase_pd import IndegoPhasePD
 from leg_testbench.controllers.vmr import DelayLine, VMRKneeHipParams, knee_hip_stimulation
 from leg_testbench.errors import BadInput
-from leg_testbench.experiment import Experiment, Setup, prepare
+from leg_testbench.experiment import Experiment, RunContext, Setup, prepare
 from leg_testbench.gait import first_cycle, fit_periodic, load_table
 from leg_testbench.gait.reference import BUILTIN_GRF, BUILTIN_KINEMATICS
 from leg_testbench.muscles import VMRMuscles, vmr_leg_muscles
@@ -560,11 +560,12 @@ class IndegoWalk(Experiment):
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
         return None if p["controller"] == "passive" else {"controller": "passive"}
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         return walk_metrics(result, rig, p, baseline)
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import _figure
 
         tr = result.trace

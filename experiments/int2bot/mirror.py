@@ -45,7 +45,7 @@ import numpy as np
 from leg_testbench.controllers.vibrotactile import BAND_HZ, MODES, VibrotactileFeedback, static_knee_load_max
 from leg_testbench.control import RigIO, SignalFrame
 from leg_testbench.errors import BadInput
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
@@ -225,8 +225,8 @@ class Int2BotMirror(Experiment):
         # with and without fusion, not only those of the two references.
         return {"fusion": not p["fusion"]}
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         tr = result.trace
         t = tr.t
         human = human_squat(p)
@@ -294,8 +294,9 @@ class Int2BotMirror(Experiment):
             m[f"{joint}_drive_saturated_pct"] = 100.0 * result.drive_saturation.get(f"{joint}_torque", 0.0)
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
-        metrics = self.metrics(result, rig, p)
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
+        metrics = self.metrics(run)
         return [mirror_plot(result, p, metrics, out_dir / "mirror.png"),
                 delay_plot(p, metrics, out_dir / "delays.png")]
 

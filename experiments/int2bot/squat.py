@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
@@ -83,8 +83,8 @@ class Int2BotSquat(Experiment):
         # start from rest, so their difference is not the compensation's alone.
         return {"friction_compensation": False} if p["friction_compensation"] else None
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         switch = p["fc_switch_time"] if p["friction_compensation"] else math.inf
         t = result.trace.t
         end = t[-1] + 1.0
@@ -110,7 +110,8 @@ class Int2BotSquat(Experiment):
             m[f"{joint}_drive_saturated_pct"] = 100.0 * result.drive_saturation.get(f"{joint}_torque", 0.0)
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import tracking_plot
 
         tr = result.trace

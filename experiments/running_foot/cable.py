@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
@@ -87,8 +87,8 @@ class RunningFootCable(Experiment):
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
         return {"law": "pid"} if p["compare_pid"] and p["law"] != "pid" else None
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         change = rig.params["routing_change_s"]
         m: dict[str, Any] = {}
         runs = {p["law"]: result}
@@ -112,7 +112,8 @@ class RunningFootCable(Experiment):
                     m[f"{joint}_error_reduction_{window}_pct"] = 100.0 * (b - a) / b if b > 0 else math.nan
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import tracking_plot
 
         tr = result.trace

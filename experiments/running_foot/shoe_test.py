@@ -45,7 +45,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.pressure import SolePressure
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
@@ -141,8 +141,8 @@ class RunningFootShoeTest(Experiment):
                    "ankle": float(q0[0]), "mtpj": float(q0[1])}
         return Setup(controller=controller, initial_qpos=initial, probes=(sole, SoleLoad(sole)))
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         tr = result.trace
         t = tr.t
         bw = rig.constants["body_weight_n"]
@@ -168,7 +168,8 @@ class RunningFootShoeTest(Experiment):
         m["belt_speed_mps"] = rig.params["treadmill_speed_kmh"] / 3.6
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import _figure
 
         tr = result.trace

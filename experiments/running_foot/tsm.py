@@ -40,7 +40,7 @@ import numpy as np
 from leg_testbench.controllers.nussbaum import NussbaumAdaptive, NussbaumGains, nussbaum
 from leg_testbench.control import RigIO
 from leg_testbench.errors import BadInput
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
@@ -286,8 +286,8 @@ class RunningFootTSM(Experiment):
         # The rig's shank servos hold the foot off the belt; the replay needs no physics from it.
         return Setup(controller=_Idle(0.001), probes=(ReplayProbe(sol),))
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         sol = self._solution
         m: dict[str, Any] = {}
         m.update(tracking_metrics(sol.t, sol.error))
@@ -301,7 +301,8 @@ class RunningFootTSM(Experiment):
         m["integration_wall_time_s"] = sol.wall_time_s
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import _figure
 
         sol = self._solution

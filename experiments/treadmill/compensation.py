@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from leg_testbench.errors import BadInput
-from leg_testbench.experiment import Experiment, Setup
+from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.inertial_compensation import Compensation, Trial, calibrate_and_apply, load_trial
 from leg_testbench.perturbation import SEED_CUTOFF_HZ, RandomSpeed, calibrate
 from leg_testbench.rig import Param, Rig
@@ -218,8 +218,8 @@ class TreadmillCompensation(Experiment):
         trial, true = _sim_trial(result, p, "simulated trial (loaded)")
         return compensate(cal, trial, p, reference=true)
 
-    def metrics(self, result: RunResult, rig: Rig, p: Mapping[str, Any],
-                baseline: RunResult | None = None) -> dict[str, Any]:
+    def metrics(self, run: RunContext) -> dict[str, Any]:
+        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         c = self.compensation(result, p, baseline)
         m = c.metrics()
         m["samples_compensated"] = int(c.moment.size)
@@ -228,7 +228,8 @@ class TreadmillCompensation(Experiment):
         self._last = (id(result), c)  # for plots(), which is not handed the baseline run
         return m
 
-    def plots(self, result: RunResult, rig: Rig, p: Mapping[str, Any], out_dir: Path) -> list[Path]:
+    def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
+        result, rig, p = run.result, run.rig, run.params
         key, c = getattr(self, "_last", (None, None))
         return [compensation_plot(c, out_dir)] if key == id(result) else []
 

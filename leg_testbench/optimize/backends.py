@@ -12,7 +12,7 @@ import multiprocessing
 import os
 import time
 import traceback
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any
@@ -72,7 +72,7 @@ def evaluate(spec: EvaluationSpec, index: int, params: Mapping[str, float]) -> E
                             rig_cache=_RIG_CACHE)
             baseline = other.runner().run(other.params["duration_s"], other.setup.initial_qpos,
                                           wall_timeout=spec.timeout)
-        metrics = experiment.metrics(result, prepared.rig, prepared.params, baseline)
+        metrics = prepared.metrics(result, baseline)
         cost = float(metrics[spec.cost_metric])
         if not math.isfinite(cost):
             return Evaluation(index, params, FAILED_COST, "nan_cost", f"{spec.cost_metric} = {cost}",
@@ -93,28 +93,31 @@ class SerialBackend:
 
     workers = 1
 
-    def __init__(self, spec: EvaluationSpec):
-        self.spec = spec
+    def __init__(self, spec: EvaluationSpec, task: Callable = evaluate):
+        self.spec, self.task = spec, task
 
     def run(self, tasks: Sequence[tuple[int, Mapping[str, float]]]) -> Iterator[Evaluation]:
         for index, params in tasks:
-            yield evaluate(self.spec, index, params)
+            yield self.task(self.spec, index, params)
 
     def close(self) -> None:
         pass
 
 
 class LocalBackend:
-    """A process pool over this machine's cores; each worker keeps its compiled rigs."""
+    """A process pool over this machine's cores; each worker keeps its compiled rigs.
 
-    def __init__(self, spec: EvaluationSpec, workers: int):
-        self.spec, self.workers = spec, int(workers)
+    ``task(spec, index, params)`` is what a worker runs (an optimiser's evaluation by default;
+    ``leg-testbench compare`` hands its own)."""
+
+    def __init__(self, spec: EvaluationSpec, workers: int, task: Callable = evaluate):
+        self.spec, self.workers, self.task = spec, int(workers), task
         # fork: workers start in milliseconds and inherit the imported modules.
         context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
         self.pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
 
     def run(self, tasks: Sequence[tuple[int, Mapping[str, float]]]) -> Iterator[Evaluation]:
-        pending = {self.pool.submit(evaluate, self.spec, index, params) for index, params in tasks}
+        pending = {self.pool.submit(self.task, self.spec, index, params) for index, params in tasks}
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
