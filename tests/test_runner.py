@@ -71,19 +71,21 @@ def test_callback_restored_after_run_and_after_exception():
     try:
         make_runner(Recording()).run(0.05)
         assert mujoco.get_mjcb_control() is sentinel
-        with pytest.raises(RuntimeError, match="controller failure"):
-            make_runner(Recording(fail_at=0.02)).run(0.05)
+        failed = make_runner(Recording(fail_at=0.02)).run(0.05)  # the controller raises inside the callback
+        assert failed.status == "controller_error" and "controller failure" in failed.message
+        assert 0.02 <= failed.sim_time < 0.03
         assert mujoco.get_mjcb_control() is sentinel
     finally:
         mujoco.set_mjcb_control(None)
 
 
-@pytest.mark.parametrize("torque", [math.nan, 1e30])
-def test_divergence_stops_with_status(torque):
+@pytest.mark.parametrize(("torque", "status"), [(math.nan, "controller_error"), (1e30, "diverged")])
+def test_divergence_stops_with_status(torque, status):
+    # a NaN command is the controller's fault, caught before MuJoCo sees it; a huge one diverges
     runner = make_runner(Recording(torque=torque, alternate=False))
     runner.rig.model.actuator_ctrllimited[:] = 0  # let the absurd command through
     result = runner.run(0.5)
-    assert result.status == "diverged"
+    assert result.status == status
     assert result.sim_time < 0.01  # caught at the first check, one control period in
     assert mujoco.get_mjcb_control() is None
 
