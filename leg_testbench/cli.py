@@ -47,16 +47,17 @@ def _load_params(path: str) -> dict[str, Any]:
 
 def cmd_list(args: argparse.Namespace) -> int:
     from leg_testbench.controllers import controller_descriptions
-    from .registry import experiment_names, get_experiment
-    from .registry import get_rig, rig_names
+
+    from .experiment import LEGACY_SLOT
+    from .registry import experiment_names, get_experiment, get_rig, rig_names
 
     rigs = {name: get_rig(name).description for name in rig_names()}
     exps = {name: get_experiment(name) for name in experiment_names()}
     listing = {
         "rigs": [{"id": n, "description": d} for n, d in rigs.items()],
         "controllers": [{"id": n, "description": d} for n, d in controller_descriptions().items()],
-        "experiments": [{"id": n, "rig": e.rig, "controller": e.controller, "description": e.description}
-                        for n, e in exps.items()],
+        "experiments": [{"id": n, "rig": e.rig, "controller": e.controller, "description": e.description,
+                         "slots": [s.name for s in (e.slots or (LEGACY_SLOT,))]} for n, e in exps.items()],
     }
     if args.json:
         print(json.dumps(listing, indent=2))
@@ -65,7 +66,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     for title, group in listing.items():
         print(f"{title}:")
         for item in group:
-            extra = f"  [rig {item['rig']}]" if "rig" in item else ""
+            extra = f"  [rig {item['rig']}; slots {', '.join(item['slots'])}]" if "rig" in item else ""
             print(f"  {item['id']:<{width}}  {item['description']}{extra}")
     return EXIT_OK
 

@@ -24,7 +24,7 @@ from .control import Controller, ControllerContext, SignalInfo, Slot
 from .errors import BadInput
 from .rig import Param, Rig, RigDefinition, resolve_params
 from .sensing import SensorSuite
-from .sim import RunResult, Runner, SafetyCheck, combine_checks, joint_range_check, rig_io
+from .sim import Device, RunResult, Runner, SafetyCheck, combine_checks, joint_range_check, rig_io
 from .slots import SlotBank, slot_io
 
 ControllerFactory = Callable[[ControllerContext], Controller]
@@ -42,7 +42,7 @@ class Setup:
     """
 
     controller: Controller | None = None
-    devices: Sequence = ()
+    devices: Sequence[Device] = ()
     initial_qpos: Mapping[str, float] = field(default_factory=dict)
     safety: SafetyCheck | None = None
     probes: Sequence = ()  # experiment-side measurements to trace and record (see sim.Probe)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 from dataclasses import dataclass, field
 
 import mujoco
@@ -67,6 +67,22 @@ class RunResult:
 
 
 SafetyCheck = Callable[[mujoco.MjData], str | None]  # returns a reason to stop, or None
+
+
+@runtime_checkable
+class Device(Protocol):
+    """Plant physics that MuJoCo alone does not have (DESIGN.md "The loop"): a treadmill's belts, a
+    series-elastic actuator's torque loop, a hydraulic damper, a simulated human's muscles.
+
+    ``control`` runs inside the control callback at every physics step, before the controller;
+    optional members: ``post_step(model, data)`` right after each step, and
+    ``owned_actuators(model) -> indices`` for actuators the device drives itself (the runner neither
+    offers them to a controller nor overwrites them).
+    """
+
+    def reset(self, model: mujoco.MjModel, data: mujoco.MjData) -> None: ...
+
+    def control(self, model: mujoco.MjModel, data: mujoco.MjData) -> None: ...
 
 
 class Probe(Protocol):
@@ -154,7 +170,7 @@ class Runner:
     """Runs one controller on one rig. Build once, ``run()`` once."""
 
     def __init__(self, rig: Rig, controller: Controller, *, sensors: SensorSuite,
-                 devices: Sequence = (), recorder=None, safety: SafetyCheck | None = None,
+                 devices: Sequence[Device] = (), recorder=None, safety: SafetyCheck | None = None,
                  progress: Callable[[float], None] | None = None, probes: Sequence[Probe] = (),
                  inputs: Sequence[Input] = ()):
         self.rig, self.controller, self.sensors = rig, controller, sensors
@@ -162,6 +178,9 @@ class Runner:
         self.inputs = tuple(inputs)
         input_infos = tuple(info for source in self.inputs for info in source.infos)
         self.devices = tuple(devices)
+        for device in self.devices:
+            if not isinstance(device, Device):
+                raise TypeError(f"{type(device).__name__} is not a Device (reset(model, data), control(model, data))")
         self.recorder = recorder
         self.safety = safety
         self.progress = progress
@@ -169,6 +188,7 @@ class Runner:
         self.io = rig_io(rig, sensors, input_infos, self.devices)
         self.command_names = tuple(a.name for a in self.io.actuators)
         self.frame = SignalFrame(sensors.names + tuple(i.name for i in input_infos))
+        self._n_sensors = len(sensors.names)  # the inputs follow the sensors in the frame
         self._input_slices, start = [], len(sensors.names)
         for source in self.inputs:
             self._input_slices.append((source, slice(start, start + len(source.infos))))
@@ -198,7 +218,7 @@ class Runner:
     def _tick(self, data: mujoco.MjData) -> None:
         t = data.time
         values = self.frame.values
-        self.sensors.read(data, values)
+        self.sensors.read(data, values[:self._n_sensors])
         for source, where in self._input_slices:
             source.read(t, data, values[where])
         try:
@@ -350,5 +370,13 @@ def actuator_info(model: mujoco.MjModel, i: int) -> SignalInfo:
     unit = "N m"
     if int(model.actuator_trntype[i]) == int(mujoco.mjtTrn.mjTRN_JOINT):
         joint = int(model.actuator_trnid[i, 0])
-        unit = "N" if int(model.jnt_type[joint]) == int(mujoco.mjtJoint.mjJNT_SLIDE) else "N m"
+        slide = int(model.jnt_type[joint]) == int(mujoco.mjtJoint.mjJNT_SLIDE)
+        unit = "N" if slide else "N m"
+        # a position or velocity servo (MuJoCo's <position>/<velocity>: affine bias -kp q or -kv q')
+        # takes a set-point, not a force
+        if int(model.actuator_biastype[i]) == int(mujoco.mjtBias.mjBIAS_AFFINE):
+            if model.actuator_biasprm[i, 1] != 0:
+                unit = "m" if slide else "rad"
+            elif model.actuator_biasprm[i, 2] != 0:
+                unit = "m/s" if slide else "rad/s"
     return SignalInfo(model.actuator(i).name, unit, float(low), float(high))
