@@ -1,8 +1,8 @@
 """``running-foot-cable``: Nussbaum vs PID on the MuJoCo Bowden-cable transmission, routing changed mid-run.
 
 The shank is parked with the foot in the air (so that the transmission, not the ground, is under
-test); the ankle and the MTPJ track the running gait's joint trajectories (experiments/
-running_foot_control.py) through their cables. At ``routing_change_s`` (rig parameter, default 10 s)
+test); the ankle and the MTPJ track the running gait's joint trajectories (experiments/running_foot/
+gait.py) through their cables. At ``routing_change_s`` (rig parameter, default 10 s)
 the sheath routing changes (wrap angle 180° -> 450°, cable 1.5 -> 1.8 m, dead band shifted by 1 mm;
 the seed's Δn disturbance). The comparison run with the same seed uses the PID (``law=pid``).
 
@@ -29,7 +29,12 @@ m 0.03 and δ1 3 give the same within 0.1°): ankle 3.91/3.61, MTPJ 4.10/4.54 vs
 4.66/4.64. Tuning effort: PID 18 runs with shared gains; Nussbaum 21 shared + 45 MTPJ runs, so the
 MTPJ comparison favours the law in effort (the PID got no per-joint grid).
 
-Metrics (true joint angle minus reference, degrees): RMS error of each joint from ``settle_s`` to the
+Controller slot ``foot``: the same controller and inputs as ``running-foot-shoe-test``
+(:class:`leg_testbench.controllers.running_foot.RunningFootController`); here the protocol's shank
+references hold the parked pose (``reference/shank_z`` = ``PARK_Z``, the others 0, velocities 0), so the
+shank servos stand still.
+
+Metrics (true joint angle minus the input ``reference/<joint>``, degrees): RMS error of each joint from ``settle_s`` to the
 change (``before``) and from the change to the end (``after``), for the law run and for the PID.
 """
 
@@ -42,14 +47,16 @@ from typing import Any
 
 import numpy as np
 
+from leg_testbench.controllers.running_foot import PARAMS as CONTROL_PARAMS, RunningFootController
 from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .control import CONTROL_PARAMS, RunningFootController, RunningGait
+from .gait import FOOT_SLOT, GaitReference, RunningGait, reference_inputs
 from .rig import shoe
 
 PARK_Z = 0.25  # ankle height with the foot in the air [m]
+PARKED = {"shank_pitch": 0.0, "shank_x": 0.0, "shank_z": PARK_Z}  # the shank servos' references
 JOINTS = ("ankle", "mtpj")
 
 
@@ -60,7 +67,7 @@ def _rms_deg(t, err, start, stop) -> float:
 
 def joint_errors(result: RunResult) -> dict[str, np.ndarray]:
     tr = result.trace
-    return {j: tr[f"true/{j}"] - tr[f"controller/{j}_reference"] for j in JOINTS}
+    return {j: tr[f"true/{j}"] - tr[f"reference/{j}"] for j in JOINTS}
 
 
 class RunningFootCable(Experiment):
@@ -69,6 +76,11 @@ class RunningFootCable(Experiment):
     controller = "nussbaum (vs pid)"
     description = "Nussbaum vs PID on the Bowden-cable ankle and MTPJ, running-gait joint angles, routing change mid-run"
     duration = 20.0
+    slots = (FOOT_SLOT,)
+    inputs = reference_inputs(PARKED)
+    main_signals = ("true/ankle", "true/mtpj", "commands/ankle_drive", "commands/mtpj_drive")
+    main_metrics = ("ankle_rms_error_before_deg_nussbaum", "ankle_rms_error_after_deg_nussbaum",
+                    "mtpj_rms_error_before_deg_nussbaum", "mtpj_rms_error_after_deg_nussbaum")
     params = CONTROL_PARAMS + (
         Param("settle_s", 2.0, "s", "start of the 'before' window (initial adaptation excluded)", 0.0, 1e3),
         Param("compare_pid", True, "", "also run the PID with the same seed for the comparison metrics"),
@@ -78,11 +90,10 @@ class RunningFootCable(Experiment):
         rp = rig.params
         gait = RunningGait(rp["treadmill_speed_kmh"] / 3.6, shoe(rp)["shoe_thickness_m"], rp["loaded_mass_kg"],
                            rp["leg_stiffness_n_per_m"])
-        lead = {n: rig.constants[f"{n}_lead_s"] for n in ("shank_x", "shank_z", "shank_pitch")}
-        controller = RunningFootController(gait, p, lead, rig.definition.control_period, drive_shank=False)
-        # parked: shank servos hold their reference pose (ctrl 0 -> q 0); lift the foot by the z servo offset
-        controller._cmd["shank_z"] = PARK_Z
-        return Setup(controller=controller, initial_qpos={"shank_z": PARK_Z})
+        # parked: the shank servos hold their reference pose (ctrl 0 -> q 0), the foot lifted to PARK_Z
+        reference = GaitReference(gait, hold=PARKED)
+        return Setup(controllers={FOOT_SLOT.name: RunningFootController.from_context}, inputs=(reference,),
+                     initial_qpos={"shank_z": PARK_Z})
 
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
         return {"law": "pid"} if p["compare_pid"] and p["law"] != "pid" else None
@@ -117,7 +128,7 @@ class RunningFootCable(Experiment):
         from leg_testbench.plots import tracking_plot
 
         tr = result.trace
-        angles = {f"{j} [deg]": (np.degrees(tr[f"true/{j}"]), np.degrees(tr[f"controller/{j}_reference"])) for j in JOINTS}
+        angles = {f"{j} [deg]": (np.degrees(tr[f"true/{j}"]), np.degrees(tr[f"reference/{j}"])) for j in JOINTS}
         drives = {f"{j} drive pulley command [rad]": tr[f"commands/{j}_drive"] for j in JOINTS}
         path = out_dir / "cable_tracking.png"
         tracking_plot(tr.t, angles, drives, path, title=f"Running-foot cable transmission, law = {p['law']}",

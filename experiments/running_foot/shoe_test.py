@@ -2,12 +2,18 @@
 
 Protocol (seed 000 §1-2): belt at ``treadmill_speed_kmh`` (rig parameter; default 12.6 km/h = 3.5 m/s,
 the seed's wear-trial speed; the seed's running range is 8-12 km/h). The shank mechanism follows the
-running gait of :class:`experiments.running_foot_control.RunningGait`: in stance the foot rolls on the
+running gait of :class:`experiments.running_foot.gait.RunningGait`: in stance the foot rolls on the
 belt *with* the belt (heel, flat, then about the MTPJ), so the sole does not slide on the belt; the
 load axis ``shank_z`` (a spring of the runner's leg stiffness) is lowered by the spring-mass force
 profile of the loaded body mass. The ankle and the MTPJ follow their running-gait angles through the
 Bowden cables under the adaptive law (``law = nussbaum``, the defaults of ``running-foot-cable``; its
 module docstring documents their choice) or the PID.
+
+Controller slot ``foot`` (the shipped :class:`leg_testbench.controllers.running_foot.RunningFootController`):
+reads the joint encoders ``ankle_angle``, ``ankle_velocity``, ``mtpj_angle``, ``mtpj_velocity`` and the
+protocol's inputs ``reference/<axis>``, ``reference/<axis>_velocity`` (axes ankle, mtpj, shank_pitch,
+shank_x, shank_z: :class:`experiments.running_foot.gait.GaitReference`, played on the clock); writes
+``shank_x``, ``shank_z``, ``shank_pitch``, ``ankle_drive``, ``mtpj_drive``. The treadmill belt is the plant's.
 
 Measurements
 ------------
@@ -17,6 +23,7 @@ Measurements
   control callback it mixes the previous step's constraint forces with the present state.)
 * Plantar pressure: :class:`leg_testbench.pressure.SolePressure` on the 36 pads, ``probes/pressure/*``
   and ``probes/region/*`` (region mean).
+* ``probes/load_force_reference``: the stance force profile the load axis' reference assumes [N].
 
 Metrics (mean over the analysed steps: every stance that starts after ``settle_s`` and ends before
 the run does; body weight BW = ``loaded_mass_kg`` g):
@@ -29,7 +36,7 @@ the run does; body weight BW = ``loaded_mass_kg`` g):
 * ``contact_time_s``: time Fz stays above ``contact_threshold_n``;
 * ``peak_pressure_<region>_kpa``: the highest pad pressure in the region over the analysed steps;
 * ``ankle_rms_error_deg``, ``mtpj_rms_error_deg``: joint tracking (true angle - reference) from
-  ``settle_s`` on; ``steps_analysed``.
+  ``settle_s`` on (the input ``reference/<joint>``); ``steps_analysed``.
 
 Plot ``shoe_pressure.png``: vertical GRF [BW], per-region pressure over time, and the sole's pressure
 map at the impact peak and at the peak GRF of the last analysed step.
@@ -45,12 +52,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from leg_testbench.controllers.running_foot import PARAMS as CONTROL_PARAMS, RunningFootController
 from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.pressure import SolePressure
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .control import CONTACT_FRACTION, CONTROL_PARAMS, STRIDE_S, RunningFootController, RunningGait
+from .gait import (CONTACT_FRACTION, FOOT_SLOT, REFERENCE_INPUTS, STRIDE_S, GaitReference, LoadForceReference,
+                   RunningGait)
 from .rig import PAD_AREA, REGIONS, pad_names, shoe
 
 JOINTS = ("ankle", "mtpj")
@@ -122,6 +131,11 @@ class RunningFootShoeTest(Experiment):
     controller = "nussbaum (ankle, MTPJ through the cables) + shank servos"
     description = "The foot runs on the treadmill in the shoe under test: GRF, loading rate, plantar pressure"
     duration = 3.0
+    slots = (FOOT_SLOT,)
+    inputs = REFERENCE_INPUTS
+    main_signals = ("probes/sole_load", "true/ankle", "true/mtpj")
+    main_metrics = ("impact_peak_bw", "loading_rate_bw_per_s", "peak_vertical_grf_bw", "ankle_rms_error_deg",
+                    "mtpj_rms_error_deg")
     params = CONTROL_PARAMS + (
         Param("settle_s", 0.6, "s", "steps starting before this are not analysed (first touchdown transient)", 0.0, 1e3),
         Param("contact_threshold_n", 20.0, "N", "vertical GRF above which the foot is in contact", 1.0, 1e3),
@@ -132,14 +146,13 @@ class RunningFootShoeTest(Experiment):
         rp = rig.params
         gait = RunningGait(rp["treadmill_speed_kmh"] / 3.6, shoe(rp)["shoe_thickness_m"], rp["loaded_mass_kg"],
                            rp["leg_stiffness_n_per_m"])
-        lead = {n: rig.constants[f"{n}_lead_s"] for n in ("shank_x", "shank_z", "shank_pitch")}
-        controller = RunningFootController(gait, p, lead, rig.definition.control_period, drive_shank=True)
         sole = SolePressure(rig.model, {r: pad_names(rig.model, r) for r in REGIONS}, PAD_AREA)
         k0 = gait.n - 1  # start at the end of swing, just before touchdown
         q0 = gait.q[k0]
         initial = {"shank_pitch": float(q0[2]), "shank_x": float(q0[3]), "shank_z": float(q0[4]),
                    "ankle": float(q0[0]), "mtpj": float(q0[1])}
-        return Setup(controller=controller, initial_qpos=initial, probes=(sole, SoleLoad(sole)))
+        return Setup(controllers={FOOT_SLOT.name: RunningFootController.from_context}, inputs=(GaitReference(gait),),
+                     initial_qpos=initial, probes=(sole, SoleLoad(sole), LoadForceReference(gait)))
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
         result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
@@ -163,7 +176,7 @@ class RunningFootShoeTest(Experiment):
             m[f"peak_pressure_{region}_kpa"] = peak / 1e3
         w = t >= p["settle_s"]
         for joint in JOINTS:
-            err = tr[f"true/{joint}"][w] - tr[f"controller/{joint}_reference"][w]
+            err = tr[f"true/{joint}"][w] - tr[f"reference/{joint}"][w]
             m[f"{joint}_rms_error_deg"] = float(np.degrees(np.sqrt(np.mean(err ** 2)))) if err.size else math.nan
         m["belt_speed_mps"] = rig.params["treadmill_speed_kmh"] / 3.6
         return m
@@ -203,7 +216,7 @@ class RunningFootShoeTest(Experiment):
         ax_r.legend(fontsize=8)
         ax_j = axes[1, 1]
         for joint, colour in zip(JOINTS, ("tab:blue", "tab:green")):
-            ax_j.plot(t, np.degrees(tr[f"controller/{joint}_reference"]), "--", color=colour, lw=0.8)
+            ax_j.plot(t, np.degrees(tr[f"reference/{joint}"]), "--", color=colour, lw=0.8)
             ax_j.plot(t, np.degrees(tr[f"true/{joint}"]), color=colour, lw=0.9, label=joint)
         ax_j.set_ylabel("joint angle [deg] (dashed: reference)")
         ax_j.set_xlabel("time [s]")

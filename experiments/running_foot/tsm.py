@@ -23,7 +23,9 @@ one-step delay into the algebraic loop (which turns these gains into a divergent
 :func:`simulate_static_loop`, and the runner replays the solution at 1 kHz through a probe
 (``probes/y`` ...) on the ``running_foot`` rig parked in its reference pose (foot above the belt,
 drives holding still), so that summary.json, the recordings and the plots follow the usual conventions. ``integration_wall_time_s`` is the solve's own cost; the run's real-time factor is
-the replay's.
+the replay's. The replay has one slot, the legacy ``controller`` (all sensors and actuators), filled by
+:class:`leg_testbench.controllers.running_foot.Idle` (0 to every actuator): the Nussbaum law of this
+experiment runs inside the loop solve, not in a slot.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from leg_testbench.controllers.nussbaum import NussbaumAdaptive, NussbaumGains, nussbaum
-from leg_testbench.control import RigIO
+from leg_testbench.controllers.running_foot import Idle
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
@@ -214,32 +216,6 @@ def tracking_metrics(t: np.ndarray, error: np.ndarray, window_s: float = 10.0) -
 # Replay through the runner
 # ------------------------------------------------------------------------------------------------
 
-class _Idle:
-    """The controller slot of the replay: the loop was solved in setup, so nothing to command."""
-
-    def __init__(self, period: float):
-        self.period = period
-
-    def reset(self, io: RigIO) -> None:
-        pass
-
-    def step(self, t: float, y) -> Mapping[str, float]:
-        return _ZEROS
-
-    def signals(self) -> Mapping[str, float]:
-        return {}
-
-
-class _RigCommands(dict):
-    """Zero for any actuator the runner asks about (the rig's drives hold still during a replay)."""
-
-    def __missing__(self, key: str) -> float:
-        return 0.0
-
-
-_ZEROS = _RigCommands()
-
-
 class ReplayProbe:
     """Writes the solved loop's signals at the runner's tick times (linear interpolation)."""
 
@@ -282,13 +258,13 @@ class RunningFootTSM(Experiment):
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         sol = self.solve(p)
-        self._solution = sol  # read back in metrics(); one run per prepare
-        # The rig's shank servos hold the foot off the belt; the replay needs no physics from it.
-        return Setup(controller=_Idle(0.001), probes=(ReplayProbe(sol),))
+        # The rig's shank servos hold the foot off the belt (the idle controller commands 0 to every
+        # actuator); the replay needs no physics from it. The solution is this run's, for metrics/plots.
+        return Setup(controller=Idle(rig.definition.control_period), probes=(ReplayProbe(sol),),
+                     state={"solution": sol})
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
-        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
-        sol = self._solution
+        sol = run.setup.state["solution"]
         m: dict[str, Any] = {}
         m.update(tracking_metrics(sol.t, sol.error))
         m["loop_solved_to_end"] = bool(sol.ok)
@@ -302,10 +278,10 @@ class RunningFootTSM(Experiment):
         return m
 
     def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
-        result, rig, p = run.result, run.rig, run.params
+        p = run.params
         from leg_testbench.plots import _figure
 
-        sol = self._solution
+        sol = run.setup.state["solution"]
         plt, fig, ax = _figure(3, 2, (11.0, 8.0))
         ax[0, 0].plot(sol.t, sol.y_ref, "--", color="0.5", label="y_r")
         ax[0, 0].plot(sol.t, sol.y, color="k", lw=0.9, label="y")
