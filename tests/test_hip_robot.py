@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from leg_testbench.registry import get_experiment
+from leg_testbench.experiments.hip_robot.reference import vertical_reference_m
 from leg_testbench.experiments.hip_robot.tracking import protocol_duration, roll_over_events, run_once, stride_windows
 from leg_testbench.registry import get_rig
 from leg_testbench.experiments.hip_robot.rig import SoleContactProbe, from_seed_vertical, linear_reflected_mass, to_seed_vertical
@@ -38,7 +39,7 @@ def test_rig_figures_follow_the_tables():
 def walk():
     experiment = get_experiment("hip-robot-tracking")
     prepared = prepare(experiment, {"calibrate_centre": False, "centre_drop": CENTRE}, 0, 3.0)
-    cycle = prepared.controller.table.cycle
+    cycle = prepared.setup.state["table"].cycle
     duration = protocol_duration(cycle, prepared.params, 2)
     result, table = run_once(prepared.rig, prepared.params, cycle, duration, 0,
                              probes=(SoleContactProbe(prepared.rig.model),))
@@ -55,7 +56,7 @@ def test_walks_the_prosthesis_with_stance_and_swing(walk):
     assert np.mean(load > 20) < 0.64  # the passive leg's stance is shorter than the reference's (seed §3.5)
     swing = np.mod(np.interp(tr.t, table.t, table.tau), table.cycle.period) > 0.85 * table.cycle.period
     assert abs(np.mean(tr["sensors/load_cell"][stride & swing])) < 20  # foot in the air: only its own weight
-    error_mm = 1000 * (tr["true/vertical"] - tr["controller/vertical_reference"])[stride]
+    error_mm = 1000 * (tr["true/vertical"] - vertical_reference_m(tr["reference/vertical"]))[stride]
     assert np.sqrt(np.mean(error_mm**2)) < 2.0
     # the forefoot keel carries the late-stance load and springs back at toe-off
     assert tr["true/forefoot_keel"][stride].min() < -0.05
@@ -98,7 +99,7 @@ def test_heel_strikes_first_and_toe_leaves_last(walk):
 def test_safety_limits_stop_the_run(walk, override, reason):
     _, _, prepared = walk
     rig = Rig(get_rig("hip_robot"), override)
-    result, _ = run_once(rig, prepared.params, prepared.controller.table.cycle, 2.0, 0)
+    result, _ = run_once(rig, prepared.params, prepared.setup.state["table"].cycle, 2.0, 0)
     assert result.status == "safety_stop"
     assert reason in result.message
 

@@ -16,7 +16,10 @@ evaluations run in parallel through the optimiser's local backend (a process poo
 simulation is deterministic for a seed, so a candidate seen before (an elite) is not rerun.
 
 The experiment's own (recorded) run replays the final reference over the same protocol; its
-metrics and plots compare it with the original reference.
+metrics and plots compare it with the original reference. The optimisation and the comparison run
+(with the original reference) belong to the protocol and use the shipped stage controller; the
+replay runs the controller of the ``stages`` slot (``--controller``) on the final reference, which
+reaches it as the same ``reference/...`` inputs as in ``hip-robot-tracking``.
 """
 
 from __future__ import annotations
@@ -37,10 +40,13 @@ from leg_testbench.optimize.backends import EvaluationSpec, make_backend
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .control import CONTROL_PARAMS, N_FOURIER, REFERENCE_PARAMS, HipRobotController, build_reference
-from .tracking import (PROTOCOL_PARAMS, calibrate_centre, grf_metrics, initial_pose, protocol_duration,
-                                 reference_cycle, run_once)
+from leg_testbench.controllers.hip_robot_tracking import PARAMS as CONTROL_PARAMS
+from leg_testbench.controllers.hip_robot_tracking import HipRobotController
+
+from .reference import N_FOURIER, REFERENCE_INPUTS, REFERENCE_PARAMS, ReferenceInput, build_reference, reference_cycle
 from .rig import safety_check
+from .tracking import (PROTOCOL_PARAMS, STAGES_SLOT, calibrate_centre, grf_metrics, initial_pose, protocol_duration,
+                       run_once)
 
 BIAS_NAMES = ("thigh_bias", "vertical_bias")
 DELTA_NAMES = tuple(f"delta_a{k}" for k in range(1, N_FOURIER + 1))
@@ -96,11 +102,15 @@ def _run_phase(backend, names: tuple[str, ...], bounds: Mapping[str, tuple[float
 class HipRobotBBO(Experiment):
     name = "hip-robot-bbo"
     rig = "hip_robot"
-    controller = "sliding_mode"
+    controller = "hip_robot_tracking"
     description = "BBO of the hip robot's reference to shape the prosthesis GRF: biases, then Fourier delta (seed §4.5)"
     duration = 8.0
     params = tuple(q for q in REFERENCE_PARAMS + CONTROL_PARAMS + PROTOCOL_PARAMS
                    if q.name not in BIAS_NAMES + DELTA_NAMES) + BBO_PARAMS
+    slots = (STAGES_SLOT,)
+    inputs = REFERENCE_INPUTS
+    main_signals = ("true/vertical", "true/thigh", "sensors/load_cell")
+    main_metrics = ("grf_cost_final_replay", "replay_stance_knee_flexion_rad")
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         cycle = reference_cycle(p)
@@ -144,26 +154,27 @@ class HipRobotBBO(Experiment):
         evaluations = sum(ph["evaluations"] for ph in phases.values())
         strides_per_eval = eval_duration / cycle.period
         final = {**params, **biases, **phases["2"]["best"]}
-        self._state = {"phases": phases, "biases": biases, "bias_phase": bias_phase, "final": final,
+        state = {"phases": phases, "biases": biases, "bias_phase": bias_phase, "final": final,
                        "original": params, "cycle": cycle, "calibration": calibration, "wall": wall,
                        "evaluations": evaluations, "workers": workers,
                        "strides_simulated": evaluations * strides_per_eval}
         # The original reference over the same protocol, for the comparison plots.
-        self._state["original_run"], self._state["original_table"] = run_once(rig, params, cycle, eval_duration, seed)
+        state["original_run"], state["original_table"] = run_once(rig, params, cycle, eval_duration, seed)
         period = rig.definition.control_period
         table = build_reference(cycle, final, p["duration_s"], period)
-        self._table = table
-        return Setup(controller=HipRobotController(table, final, period), initial_qpos=initial_pose(table),
-                     safety=safety_check(rig.model, rig.params))
+        state["table"] = table
+        return Setup(controllers={STAGES_SLOT.name: HipRobotController.from_context},
+                     inputs=(ReferenceInput(table),), initial_qpos=initial_pose(table),
+                     safety=safety_check(rig.model, rig.params), state=state)
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
-        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
-        s = self._state
+        result, p = run.result, run.params
+        s = run.setup.state
         ph = s["phases"]
         initial = ph["1.1"]["initial_cost"]
         after_bias = ph[s["bias_phase"]]["best_cost"]
         final = min(ph["2"]["best_cost"], after_bias)
-        replay = grf_metrics(result, self._table, p)
+        replay = grf_metrics(result, s["table"], p)
         m: dict[str, Any] = {
             "grf_cost_initial": initial,
             "grf_cost_after_bias_1_1": ph["1.1"]["best_cost"],
@@ -187,18 +198,17 @@ class HipRobotBBO(Experiment):
         return m
 
     def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
-        result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import convergence_plot
 
         from .plots import bbo_reference_figure
 
-        s = self._state
+        s = run.setup.state
         paths = []
         for name, phase in s["phases"].items():
             tag = name.replace(".", "_")
             paths.append(convergence_plot(phase["history"], out_dir / f"convergence_phase{tag}.png",
                                           title=f"hip-robot-bbo phase {name}: GRF cost (eq. 4.5) [N]"))
-        paths.append(bbo_reference_figure(s["original_run"], s["original_table"], result, self._table,
+        paths.append(bbo_reference_figure(s["original_run"], s["original_table"], run.result, s["table"],
                                           out_dir / "reference_and_grf.png"))
         return paths
 

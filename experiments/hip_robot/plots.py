@@ -8,7 +8,7 @@ import numpy as np
 
 from leg_testbench.sim import RunResult
 
-from .control import ReferenceTable
+from .reference import ReferenceTable, vertical_reference_m
 
 
 def _plt():
@@ -27,10 +27,10 @@ def tracking_figure(result: RunResult, table: ReferenceTable, path: Path, *, tit
     t = tr.t
     tau = np.interp(t, table.t, table.tau)
     fig, axes = plt.subplots(4, 1, figsize=(10, 10), sharex=True, constrained_layout=True)
-    axes[0].plot(t, 1000 * tr["controller/vertical_reference"], "--", color="0.5", label="reference")
+    axes[0].plot(t, 1000 * vertical_reference_m(tr["reference/vertical"]), "--", color="0.5", label="reference")
     axes[0].plot(t, 1000 * tr["true/vertical"], "k", lw=0.8, label="robot")
     axes[0].set_ylabel("carriage [mm]")
-    axes[1].plot(t, np.degrees(tr["controller/thigh_reference"]), "--", color="0.5")
+    axes[1].plot(t, np.degrees(tr["reference/thigh"]), "--", color="0.5")
     axes[1].plot(t, np.degrees(tr["true/thigh"]), "k", lw=0.8)
     axes[1].set_ylabel("thigh [deg]")
     axes[2].plot(t, np.degrees(table.cycle.knee(tau)), "--", color="0.5")
@@ -63,8 +63,8 @@ def bbo_reference_figure(original: RunResult, original_table: ReferenceTable, fi
         n_last = int(np.floor(np.interp(original.trace.t[-1], original_table.t, original_table.tau) / cycle.period)) - 1
         w = np.floor(tau / cycle.period).astype(int) == n_last
         x = 100.0 * (tau[w] - n_last * cycle.period) / cycle.period
-        axes[0].plot(x, -1000 * tr["controller/vertical_reference"][w], style, label=f"{label} reference")
-        axes[1].plot(x, np.degrees(tr["controller/thigh_reference"][w]), style, label=label)
+        axes[0].plot(x, -1000 * vertical_reference_m(tr["reference/vertical"][w]), style, label=f"{label} reference")
+        axes[1].plot(x, np.degrees(tr["reference/thigh"][w]), style, label=label)
         axes[2].plot(x, tr["sensors/load_cell"][w], style, lw=0.8, label=f"robot, {label} reference")
     axes[2].plot(100 * grid / cycle.period, cycle.shank_force(grid), color="0.4", lw=1.5, label="reference GRF (eq. 2.7)")
     axes[0].set_ylabel("carriage drop [mm] (> 0 lower)")

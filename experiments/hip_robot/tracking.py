@@ -25,13 +25,17 @@ from typing import Any
 
 import numpy as np
 
+from leg_testbench.control import Slot
+from leg_testbench.controllers.hip_robot_tracking import ACTUATORS, INPUTS, SENSORS, HipRobotController
+from leg_testbench.controllers.hip_robot_tracking import PARAMS as CONTROL_PARAMS
 from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sensing import SensorSuite
 from leg_testbench.sim import RunResult, Runner
 
-from .control import (CONTROL_PARAMS, M_TO_RAD, N_FOURIER, REFERENCE_PARAMS, HipRobotController,
-                                ReferenceTable, build_reference, reference_cycle)
+from .reference import (M_TO_RAD, N_FOURIER, REFERENCE_INPUTS, REFERENCE_PARAMS, ReferenceInput, ReferenceTable,
+                        build_reference, reference_cycle, vertical_reference_m)
+from .rig import RIG as _RIG  # aliased: a module-level RIG would be found as a second rig
 from .rig import SoleContactProbe, safety_check
 
 PROTOCOL_PARAMS = (
@@ -42,6 +46,12 @@ PROTOCOL_PARAMS = (
     Param("settle_strides", 2, "", "strides after the lead-in before metrics (seed §4.4: at least one)", 0, 100),
     Param("cost_strides", 3, "", "strides the GRF cost averages (seed §4.5: three)", 1, 100),
 )
+
+
+# The one controller slot of the hip robot's experiments: both stages, at the rig's control period.
+STAGES_SLOT = Slot("stages", "the motion controller of both drive stages (seed §3.1): tracks the vertical and "
+                   "thigh references with the amplifier voltages", sensors=SENSORS + INPUTS, actuators=ACTUATORS,
+                   period=_RIG.control_period)
 
 
 def protocol_duration(cycle, p: Mapping[str, Any], strides: int) -> float:
@@ -56,13 +66,15 @@ def initial_pose(table: ReferenceTable) -> dict[str, float]:
 
 def run_once(rig: Rig, p: Mapping[str, Any], cycle, duration: float, seed: int,
              probes: tuple = ()) -> tuple[RunResult, ReferenceTable]:
-    """One unrecorded run (calibration), with the same controller, devices and safety as the experiment."""
+    """One unrecorded run (calibration, the BBO's comparison run) with the shipped controller and the
+    experiment's reference input, devices and safety. Part of the protocol: it runs in setup(),
+    before (and whatever) a user's controller fills the slot."""
     period = rig.definition.control_period
     table = build_reference(cycle, p, duration, period)
-    controller = HipRobotController(table, p, period)
+    controller = HipRobotController.from_params({**rig.params, **p}, rig.constants, period)
     sensors = SensorSuite(rig.model, rig.sensor_specs, period, seed=seed)
     runner = Runner(rig, controller, sensors=sensors, devices=rig.devices, safety=safety_check(rig.model, rig.params),
-                    probes=probes)
+                    probes=probes, inputs=(ReferenceInput(table),))
     return runner.run(duration, initial_pose(table)), table
 
 
@@ -182,8 +194,9 @@ def grf_metrics(result: RunResult, table: ReferenceTable, p: Mapping[str, Any]) 
     if analysed:
         keep = np.any([windows[n] for n in analysed], axis=0)
         m["grf_rmse_n"] = _rms((reference - measured)[keep & stance])
-        m["rms_error_vertical_mm"] = 1000.0 * _rms((tr["true/vertical"] - tr["controller/vertical_reference"])[keep])
-        m["rms_error_thigh_deg"] = math.degrees(_rms((tr["true/thigh"] - tr["controller/thigh_reference"])[keep]))
+        vertical_reference = vertical_reference_m(tr["reference/vertical"])
+        m["rms_error_vertical_mm"] = 1000.0 * _rms((tr["true/vertical"] - vertical_reference)[keep])
+        m["rms_error_thigh_deg"] = math.degrees(_rms((tr["true/thigh"] - tr["reference/thigh"])[keep]))
         knee = tr["sensors/knee_angle"]
         m["stance_knee_flexion_rad"] = float(np.mean([np.max(knee[windows[n] & stance]) for n in analysed]))
         m["peak_grf_n"] = float(np.mean([np.max(measured[windows[n]]) for n in analysed]))
@@ -206,7 +219,7 @@ def grf_metrics(result: RunResult, table: ReferenceTable, p: Mapping[str, Any]) 
 class HipRobotTracking(Experiment):
     name = "hip-robot-tracking"
     rig = "hip_robot"
-    controller = "sliding_mode"
+    controller = "hip_robot_tracking"
     description = "hip robot walks a passive prosthesis on the treadmill, SMC tracking of gait references (seed §3.5)"
     duration = 14.0
     params = REFERENCE_PARAMS + CONTROL_PARAMS + PROTOCOL_PARAMS
@@ -214,33 +227,40 @@ class HipRobotTracking(Experiment):
     tunable = {"thigh_bias": (-0.13, 0.1183), "vertical_bias": (0.0, 5.5),
                **{f"delta_a{k}": (-0.72, 0.72) for k in range(1, N_FOURIER + 1)}}
     cost_metric = "grf_cost_n"
+    slots = (STAGES_SLOT,)
+    inputs = REFERENCE_INPUTS
+    main_signals = ("true/vertical", "true/thigh", "sensors/load_cell", "sensors/knee_angle")
+    main_metrics = ("grf_cost_n", "grf_rmse_n", "rms_error_vertical_mm", "rms_error_thigh_deg",
+                    "stance_knee_flexion_rad")
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         cycle = reference_cycle(p)
         params = dict(p)
-        self._calibration: list[tuple[float, float]] = []
-        if p["calibrate_centre"]:
-            params["centre_drop"], self._calibration = calibrate_centre(rig, params, cycle, seed)
+        calibration: list[tuple[float, float]] = []
+        if p["calibrate_centre"]:  # protocol, with the shipped controller (as the seed did, §3.5)
+            params["centre_drop"], calibration = calibrate_centre(rig, params, cycle, seed)
         period = rig.definition.control_period
         table = build_reference(cycle, params, p["duration_s"], period)
-        self._table, self._centre = table, params["centre_drop"]
-        return Setup(controller=HipRobotController(table, params, period), initial_qpos=initial_pose(table),
-                     safety=safety_check(rig.model, rig.params), probes=(SoleContactProbe(rig.model),))
+        return Setup(controllers={STAGES_SLOT.name: HipRobotController.from_context},
+                     inputs=(ReferenceInput(table),), initial_qpos=initial_pose(table),
+                     safety=safety_check(rig.model, rig.params), probes=(SoleContactProbe(rig.model),),
+                     state={"table": table, "centre_drop": params["centre_drop"], "calibration": calibration})
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
-        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
-        m = grf_metrics(result, self._table, p)
-        m["centre_drop_m"] = self._centre
-        m["calibration_runs"] = len(self._calibration)
-        m["stride_time_s"] = self._table.cycle.period
+        state = run.setup.state
+        table = state["table"]
+        m = grf_metrics(run.result, table, run.params)
+        m["centre_drop_m"] = state["centre_drop"]
+        m["calibration_runs"] = len(state["calibration"])
+        m["stride_time_s"] = table.cycle.period
         return m
 
     def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
-        result, rig, p = run.result, run.rig, run.params
         from .plots import tracking_figure
 
-        return [tracking_figure(result, self._table, out_dir / "tracking.png",
-                                title=f"hip robot tracking, centre drop {self._centre * 1000:.1f} mm")]
+        state = run.setup.state
+        return [tracking_figure(run.result, state["table"], out_dir / "tracking.png",
+                                title=f"hip robot tracking, centre drop {state['centre_drop'] * 1000:.1f} mm")]
 
 
 EXPERIMENT = HipRobotTracking()

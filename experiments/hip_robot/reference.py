@@ -1,11 +1,11 @@
-"""The hip robot's motion control as run on the robot: two independent SISO sliding-mode loops
-(seed §3.1) tracking a periodic gait reference, plus the GRF-shaping reference modifications of
-§4.5 (zero-offsets and the stance-phase Fourier delta-displacement, eq. 4.2).
+"""The hip robot's gait reference (protocol): the periodic stage references of seed §3.3 at every
+control tick, with the GRF-shaping modifications of §4.5 (zero-offsets and the stance-phase Fourier
+delta-displacement, eq. 4.2), and the protocol input that hands them to the stage controller
+(``controllers/hip_robot_tracking.py``) as entries of ``y``.
 
-This is the composition layer: it precomputes the reference at every control tick (the run's
-length is known: ``p["duration_s"]``), converts the rig's natural joint readings to the seed's
-coordinates (ballscrew radians for the vertical stage, experiments.hip_robot.rig), calls the pure
-law of ``controllers/sliding_mode.py`` for each stage and converts the voltages back.
+The reference is precomputed at every control tick (the run's length is known: ``p["duration_s"]``)
+in the seed's coordinates: the vertical stage as the ballscrew angle [rad], > 0 lowering the hip
+(experiments.hip_robot.rig.to_seed_vertical), the rotary stage as the thigh angle [rad].
 
 Timeline: run time t = 0 is cycle time τ0 = start_phase x period (mid-swing: the foot starts
 clear of the belt); cycle time τ = τ0 + t; stride n = floor(τ / period), so stride 0 is the partial
@@ -20,10 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from leg_testbench.controllers.sliding_mode import (LINEAR_GAINS, LINEAR_STAGE, ROTARY_GAINS, ROTARY_STAGE, SlidingMode,
-                                      SlidingModeGains)
-from leg_testbench.control import RigIO, SignalFrame
-from leg_testbench.errors import BadInput
+from leg_testbench.control import SignalInfo
 from leg_testbench.gait import GaitCycle, load_cycle
 from leg_testbench.rig import Param
 
@@ -48,16 +45,6 @@ REFERENCE_PARAMS = (
     Param("delta_from_stride", 1, "", "first stride that gets the delta-displacement", 0, 1000),
     Param("vertical_rate_limit", 0.3, "m/s", "rate limit on the vertical reference (§3.4 rate transition block; "
           "estimate)", 0.001, 10.0),
-)
-
-CONTROL_PARAMS = (
-    Param("linear_eta", LINEAR_GAINS.eta, "", "SMC η, linear stage (Table VI)", 0.0, 1e9),
-    Param("linear_lambda", LINEAR_GAINS.lam, "1/s", "SMC λ, linear stage (Table VI)", 1e-6, 1e9),
-    Param("linear_phi", LINEAR_GAINS.phi, "", "SMC boundary layer Φ, linear stage (Table VI)", 0.0, 1e9),
-    Param("rotary_eta", ROTARY_GAINS.eta, "", "SMC η, rotary stage (Table VI)", 0.0, 1e9),
-    Param("rotary_lambda", ROTARY_GAINS.lam, "1/s", "SMC λ, rotary stage (Table VI)", 1e-6, 1e9),
-    Param("rotary_phi", ROTARY_GAINS.phi, "", "SMC boundary layer Φ, rotary stage (Table VI)", 0.0, 1e9),
-    Param("boundary_layer", True, "", "sat(s/Φ) (§3.4); off: the pure signum of eq. 3.9"),
 )
 
 
@@ -142,57 +129,38 @@ def _rate_limit(r: np.ndarray, rd: np.ndarray, rdd: np.ndarray, rate: float, per
     return out, od, odd
 
 
-class HipRobotController:
-    """Two SMC loops on a precomputed reference; reads encoders, commands amplifier voltages."""
+# The protocol's inputs to the stage controller: the reference at each control tick.
+REFERENCE_INPUTS = (
+    SignalInfo("reference/vertical", "rad", description="vertical stage reference: ballscrew angle below the top "
+               "limit switch, > 0 lowers the hip (seed y1 = -(2π/lead) x slide position; lead: constant lead_m)"),
+    SignalInfo("reference/vertical_velocity", "rad/s", description="time derivative of reference/vertical"),
+    SignalInfo("reference/vertical_acceleration", "rad/s^2", description="second time derivative of "
+               "reference/vertical"),
+    SignalInfo("reference/thigh", "rad", description="rotary stage reference: thigh angle, flexion > 0"),
+    SignalInfo("reference/thigh_velocity", "rad/s", description="time derivative of reference/thigh"),
+    SignalInfo("reference/thigh_acceleration", "rad/s^2", description="second time derivative of reference/thigh"),
+)
 
-    def __init__(self, table: ReferenceTable, p: Mapping, period: float):
-        self.period = period
+
+class ReferenceInput:
+    """The reference table as a protocol input: at time t the row of tick k = round(t / period)
+    (the last row past the table's end), whatever the period of the controller that reads it."""
+
+    infos = REFERENCE_INPUTS
+
+    def __init__(self, table: ReferenceTable):
         self.table = table
-        phi_lin = p["linear_phi"] if p["boundary_layer"] else 0.0
-        phi_rot = p["rotary_phi"] if p["boundary_layer"] else 0.0
-        self.vertical = SlidingMode(LINEAR_STAGE, SlidingModeGains(p["linear_eta"], p["linear_lambda"], phi_lin))
-        self.rotary = SlidingMode(ROTARY_STAGE, SlidingModeGains(p["rotary_eta"], p["rotary_lambda"], phi_rot))
-        self._command = {"vertical_amp": 0.0, "rotary_amp": 0.0}
-        self._signals = {"vertical_reference": 0.0, "thigh_reference": 0.0, "vertical_s": 0.0, "thigh_s": 0.0,
-                         "vertical_error": 0.0, "thigh_error": 0.0}
-        self._idx: list[int] = []
+        self._period = table.period
+        self._rows = np.ascontiguousarray(np.column_stack(table.vertical + table.thigh))
         self._n = len(table.t)
-        v, vd, vdd = table.vertical
-        th, thd, thdd = table.thigh
-        # Python lists: indexing them per tick is cheaper than numpy scalars
-        self._ref = [x.tolist() for x in (v, vd, vdd, th, thd, thdd)]
 
-    def reset(self, io: RigIO) -> None:
-        names = [s.name for s in io.sensors]
-        try:
-            self._idx = [names.index(n) for n in ("vertical_position", "vertical_velocity", "thigh_angle",
-                                                  "thigh_velocity")]
-        except ValueError as exc:
-            raise BadInput(f"hip robot controller: {exc}") from None
-        for key in self._signals:
-            self._signals[key] = 0.0
-
-    def step(self, t: float, y: SignalFrame) -> Mapping[str, float]:
-        k = int(t / self.period + 0.5)
+    def read(self, t: float, data, out: np.ndarray) -> None:
+        k = int(t / self._period + 0.5)
         if k >= self._n:
             k = self._n - 1
-        v, vd, vdd, th, thd, thdd = self._ref
-        values = y.values
-        iz, ivz, it, ivt = self._idx
-        # natural -> seed: ballscrew rad, > 0 lowers (experiments.hip_robot.rig.to_seed_vertical)
-        yv = -M_TO_RAD * values[iz]
-        yvd = -M_TO_RAD * values[ivz]
-        u1 = self.vertical.command(yv, yvd, v[k], vd[k], vdd[k])
-        u2 = self.rotary.command(values[it], values[ivt], th[k], thd[k], thdd[k])
-        command = self._command
-        command["vertical_amp"] = -u1  # seed u1 > 0 drives the carriage down; the slide's +z is up
-        command["rotary_amp"] = u2
-        s = self._signals
-        s["vertical_reference"] = -v[k] / M_TO_RAD  # natural slide coordinate [m]
-        s["thigh_reference"] = th[k]
-        s["vertical_s"], s["thigh_s"] = self.vertical.s, self.rotary.s
-        s["vertical_error"], s["thigh_error"] = self.vertical.e, self.rotary.e
-        return command
+        out[:] = self._rows[k]
 
-    def signals(self) -> Mapping[str, float]:
-        return self._signals
+
+def vertical_reference_m(vertical_rad: np.ndarray) -> np.ndarray:
+    """A trace's ``reference/vertical`` [ballscrew rad, > 0 lowers] in the slide's natural coordinate [m]."""
+    return -vertical_rad / M_TO_RAD
