@@ -115,6 +115,9 @@ class RigDefinition:
     # The rig's own safety limits: params -> margin [rad] beyond the joint ranges that stops a run.
     joint_range_margin: Callable[[Mapping[str, Any]], float] | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
+    # Units of actuator inputs that are neither a force/torque nor a servo set-point (an amplifier's
+    # command voltage): actuator name -> unit, shown to controllers and by `describe`.
+    actuator_units: Mapping[str, str] = field(default_factory=dict)
     # Rigs with several scenes (a leg on a dynamometer or on a treadmill): params -> scene file
     # relative to models/, used instead of ``scene`` when given.
     scene_for: Callable[[Mapping[str, Any]], Path | str] | None = None

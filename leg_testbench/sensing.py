@@ -36,9 +36,10 @@ class Noise:
 
 @dataclass(frozen=True)
 class Encoder:
-    """Incremental/absolute encoder on a joint: angle quantised to 2π/counts_per_rev [rad].
+    """Incremental/absolute encoder on a joint: angle quantised to 2π/counts_per_rev [rad] (on a
+    slide joint: position [m] quantised to the same step, so ``counts_per_rev`` is counts per 2π m).
 
-    With ``velocity`` set, a second output of that name carries the velocity estimate [rad/s].
+    With ``velocity`` set, a second output of that name carries the velocity estimate [rad/s or m/s].
     """
 
     name: str
@@ -109,10 +110,11 @@ class SensorSuite:
         for spec in specs:
             if isinstance(spec, Encoder):
                 jid = _require(model, mujoco.mjtObj.mjOBJ_JOINT, spec.joint, spec.name)
-                pos = add(spec.name, "rad", "qpos", int(model.jnt_qposadr[jid]),
+                slide = int(model.jnt_type[jid]) == int(mujoco.mjtJoint.mjJNT_SLIDE)
+                pos = add(spec.name, "m" if slide else "rad", "qpos", int(model.jnt_qposadr[jid]),
                           q=2 * math.pi / spec.counts_per_rev, dly=spec.delay, low=spec.low, high=spec.high)
                 if spec.velocity:
-                    vel = add(spec.velocity, "rad/s", None, -1, dly=spec.delay)
+                    vel = add(spec.velocity, "m/s" if slide else "rad/s", None, -1, dly=spec.delay)
                     velocity_pairs.append((vel, pos))
                     cutoffs.append(spec.velocity_cutoff_hz)
             elif isinstance(spec, ForceSensor):

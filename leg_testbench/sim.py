@@ -124,8 +124,9 @@ def rig_io(rig: Rig, sensors: SensorSuite, inputs: Sequence[SignalInfo], devices
     actuators that no device drives itself."""
     model = rig.model
     commanded = commanded_actuators(model, rig.actuator_names(), devices)
+    units = rig.definition.actuator_units
     return RigIO(rig=rig.name, sensors=sensors.infos + tuple(inputs),
-                 actuators=tuple(actuator_info(model, rig.actuator_id(n)) for n in commanded),
+                 actuators=tuple(actuator_info(model, rig.actuator_id(n), units.get(n)) for n in commanded),
                  constants=rig.constants)
 
 
@@ -365,9 +366,9 @@ class Runner:
         return None
 
 
-def actuator_info(model: mujoco.MjModel, i: int) -> SignalInfo:
+def actuator_info(model: mujoco.MjModel, i: int, unit: str | None = None) -> SignalInfo:
     low, high = (model.actuator_ctrlrange[i] if model.actuator_ctrllimited[i] else (-math.inf, math.inf))
-    unit = "N m"
+    unit_given, unit = unit, "N m"
     if int(model.actuator_trntype[i]) == int(mujoco.mjtTrn.mjTRN_JOINT):
         joint = int(model.actuator_trnid[i, 0])
         slide = int(model.jnt_type[joint]) == int(mujoco.mjtJoint.mjJNT_SLIDE)
@@ -379,4 +380,4 @@ def actuator_info(model: mujoco.MjModel, i: int) -> SignalInfo:
                 unit = "m" if slide else "rad"
             elif model.actuator_biasprm[i, 2] != 0:
                 unit = "m/s" if slide else "rad/s"
-    return SignalInfo(model.actuator(i).name, unit, float(low), float(high))
+    return SignalInfo(model.actuator(i).name, unit_given or unit, float(low), float(high))

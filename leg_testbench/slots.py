@@ -63,7 +63,12 @@ class SlotBank:
             self._entries.append(_Entry(slot, controller, sub, frame, index, every, acts, prefix))
         self._command: dict[str, float] = {a.name: 0.0 for a in io.actuators}
         self._signals: dict[str, float] = {}
+        self._signal_names: list[list[tuple[str, str]]] = []
         self._tick = 0
+        # one slot over a subset of the sensors: its command is the whole command (the runner checks
+        # the names), its signals are the controller's own
+        self._single = self._entries[0] if len(self._entries) == 1 and len(self._command) == len(
+            self._entries[0].actuators) else None
 
     @property
     def controllers(self) -> dict[str, object]:
@@ -78,6 +83,13 @@ class SlotBank:
         self._signals = self._collect()
 
     def step(self, t: float, y: SignalFrame) -> Mapping[str, float]:
+        single = self._single
+        if single is not None:
+            np.take(y.values, single.index, out=single.frame.values)
+            try:
+                return single.controller.step(t, single.frame)
+            except Exception as exc:  # noqa: BLE001
+                raise ControllerFault(f"slot {single.slot.name!r} at t={t:.4f} s: {type(exc).__name__}: {exc}") from exc
         command = self._command
         for e in self._entries:
             if self._tick % e.every:
@@ -98,14 +110,18 @@ class SlotBank:
         return command
 
     def signals(self) -> Mapping[str, float]:
+        if self._single is not None:
+            return self._single.controller.signals()
         signals = self._signals
-        for e in self._entries:
-            for key, value in e.controller.signals().items():
-                signals[e.prefix + key] = value
+        for e, names in zip(self._entries, self._signal_names):
+            own = e.controller.signals()
+            for full, key in names:
+                signals[full] = own[key]
         return signals
 
     def _collect(self) -> dict[str, float]:
-        return {e.prefix + k: v for e in self._entries for k, v in e.controller.signals().items()}
+        self._signal_names = [[(e.prefix + k, k) for k in e.controller.signals()] for e in self._entries]
+        return {full: 0.0 for names in self._signal_names for full, _ in names}
 
 
 def command_problem(command, actuators: Sequence[str], who: str) -> str:

@@ -254,6 +254,7 @@ RIG = RigDefinition(
     constants=constants,
     control_period=0.0001,
     bench_experiment="hip-robot-tracking",
+    actuator_units={"vertical_amp": "V", "rotary_amp": "V"},  # servo-amplifier command voltages (±10 V)
 )
 
 SENSOR_NAMES = ("vertical_position", "vertical_velocity", "thigh_angle", "thigh_velocity", "knee_angle", "load_cell")
