@@ -1,5 +1,6 @@
 """GH2010 walker rig and experiment: the reference §4.2 ground model, §4.4 soft limits, the staged cost,
-the gain routes, and the muscle experiments' hanging mount (Experiment.rig_defaults)."""
+the gain routes, the muscle experiments' hanging mount (Experiment.rig_defaults), the controller
+slots (``reflex``; the kinematic protocols' ``servo`` and muscle probe) and per-run state."""
 
 import math
 
@@ -185,3 +186,101 @@ def test_gh_contact_on_the_treadmill_is_relative_to_the_belt():
                             d.moment_rownnz[ax:ax + 1], d.moment_rowadr[ax:ax + 1] * 0,
                             d.moment_colind[d.moment_rowadr[ax]:][:d.moment_rownnz[ax]])
     assert moment[belt_dof] == pytest.approx(-1.0)  # the x force acts on the belt with the opposite sign
+
+
+def test_the_controller_module_uses_the_rig_conventions():
+    """controllers/gh2010_walker.py carries its own copy of the GH convention: it must be the rig's."""
+    from leg_testbench.controllers import gh2010_walker as ctl
+    from leg_testbench.experiments.gh2010_walker import rig
+
+    assert ctl.JOINTS == rig.JOINTS and ctl.GH_SIGN == rig.GH_SIGN
+    assert np.array_equal(ctl.GH_OFFSET, rig.to_gh(np.zeros(6)))
+
+
+@pytest.mark.parametrize("overrides, grf, trunk", [({}, ("l_heel_grf", "l_ball_grf", "r_heel_grf", "r_ball_grf"), True),
+                                                   ({"contact": "mujoco"}, ("l_grf", "r_grf"), True),
+                                                   ({"mount": "hanging"}, ("l_heel_grf", "r_ball_grf"), False)])
+def test_the_reflex_slot_follows_the_contact_model_and_the_mount(overrides, grf, trunk):
+    pr = prepare(WALKER, overrides, 0, 0.02)
+    (slot,) = pr.slots
+    assert slot.name == "reflex" and slot.actuators == ("l_ankle", "l_knee", "l_hip", "r_ankle", "r_knee", "r_hip")
+    assert set(grf) <= set(slot.sensors) and ("trunk_pitch" in slot.sensors) == trunk
+    assert "l_hip_velocity" not in slot.sensors  # the law reads the knee rates only
+    result = pr.runner().run(0.02, pr.setup.initial_qpos)
+    assert result.status == "ok" and np.all(np.isfinite(result.trace["commands/l_knee"]))
+
+
+def test_two_runs_in_one_process_keep_their_own_fall_time():
+    """metrics() reads the fall time of its own run (Setup.state), not the last setup()'s."""
+    falls = prepare(WALKER, {}, 0, 1.0)  # the code gains fall at 0.81 s
+    short = prepare(WALKER, {}, 0, 0.3)
+    a = falls.runner().run(1.0, falls.setup.initial_qpos)
+    b = short.runner().run(0.3, short.setup.initial_qpos)
+    ma, mb = falls.metrics(a), short.metrics(b)
+    assert ma["fell"] and ma["walk_time_s"] == pytest.approx(0.81, abs=0.01)
+    assert not mb["fell"] and mb["walk_time_s"] == pytest.approx(0.299, abs=1e-6)
+
+
+def test_effort_comes_from_the_stimulations_a_controller_reports():
+    """A controller that reports no stimulations (zero torques here) has no effort; its fall is still
+    scored; the shipped controller's effort is the mean of Σ S² over its 14 stimulations."""
+    import leg_testbench as lt
+
+    class Limp:
+        def __init__(self, ctx):
+            self.period, self.names = ctx.period, [a.name for a in ctx.io.actuators]
+
+        def reset(self, io):
+            pass
+
+        def step(self, t, y):
+            return {n: 0.0 for n in self.names}
+
+        def signals(self):
+            return {}
+
+    limp = lt.run("gh2010-walker", controller=Limp, duration=1.0)
+    assert limp.status == "safety_stop" and limp.metrics["effort"] is None
+    assert limp.metrics["gh_cost"] == pytest.approx(100.0 + 10.0 * (1.0 - limp.metrics["walk_time_s"]))
+    shipped = lt.run("gh2010-walker", duration=0.3)
+    stim = np.column_stack([shipped.trace[f"controller/stim_{s}_{m}"] for s in "lr"
+                            for m in ("SOL", "TA", "GAS", "VAS", "HAM", "GLU", "HFL")])
+    assert shipped.metrics["effort"] == pytest.approx(float(np.mean(np.sum(stim ** 2, axis=1))), rel=1e-12)
+
+
+def test_the_kinematic_muscle_probe_is_the_muscle_set_on_the_prescribed_inputs():
+    """muscle-isometric's figures (probes/...) are the VMR set stepped on q(t), u(t) at the control
+    rate, whatever the servo slot does; the servo reads the prescribed angles as inputs."""
+    import leg_testbench as lt
+    from leg_testbench.experiments.gh2010_walker.muscle_isometric import isometric_inputs
+    from leg_testbench.muscles import VMRMuscles, vmr_leg_muscles
+
+    run = lt.run("muscle-isometric", duration=0.75)
+    tr = run.trace
+    params = vmr_leg_muscles()
+    q_fun, u_fun = isometric_inputs(params.names)
+    muscles = VMRMuscles(params)
+    for k, t in enumerate(tr["time"]):
+        q, u = q_fun(t), u_fun(t)
+        if k == 0:
+            muscles.reset(q, activation=float(u.min()))
+        torque = muscles.step(q, u, 1e-3, 5)
+        assert tr["probes/torque_knee"][k] == torque[1] and tr["probes/force_VAS"][k] == muscles.force[0]
+    assert run.metrics["VAS_knee_torque_nm"] < -100.0
+    info = lt.describe("muscle-isometric")
+    (servo,) = info["slots"]
+    assert {"reference/l_hip", "reference/l_knee", "reference/l_ankle"} <= {s["name"] for s in servo["sensors"]}
+    assert sorted(a["name"] for a in servo["actuators"]) == ["l_ankle", "l_hip", "l_knee"]
+
+
+def test_the_step_size_study_belongs_to_its_run():
+    """vmr-step-size-study keeps the offline study of a run in that run's Setup.state (plots reuse it)."""
+    from leg_testbench.registry import get_experiment
+
+    exp = get_experiment("vmr-step-size-study")
+    a = prepare(exp, {"study_duration_s": 1.0, "stride_s": 1.0}, 0, 0.01)
+    b = prepare(exp, {"study_duration_s": 1.0, "stride_s": 1.3}, 0, 0.01)
+    ma = a.metrics(a.runner().run(0.01))
+    mb = b.metrics(b.runner().run(0.01))
+    assert ma["peak_knee_torque_nm"] != mb["peak_knee_torque_nm"]
+    assert a.setup.state["study"]["peak_torque_nm"][1] == ma["peak_knee_torque_nm"]

@@ -1,7 +1,9 @@
 """``muscle-isokinetic``: seed 002 §5.1/5.3 (Fig. 5.2) isokinetic protocol on the seed-002 leg muscle
 set (Rosenbrock VMR form): hip 0°, knee 45° flexion, the ankle moved between 30° plantarflexion and
 10° dorsiflexion by a sawtooth at 1 Hz; plantarflexors (SOL, GAS) fully excited for the first half
-of the run, then the dorsiflexor (TA). Kinematic (see muscle-isometric; the rig is hung up by default: ``rig_defaults`` sets ``mount=hanging``).
+of the run, then the dorsiflexor (TA). Kinematic (see muscle-isometric and :mod:`.kinematic`: the
+muscles are measured by a probe, controller slot ``servo`` holds the left leg on the prescribed
+angles for the picture; the rig is hung up by default: ``rig_defaults`` sets ``mount=hanging``).
 
 The seed says "sawtooth"; its figure is not in the extracted text. ``sawtooth_width`` is the rising
 fraction of each period (scipy.signal.sawtooth): 1.0 a ramp from 30° PF to 10° DF with an instant
@@ -25,7 +27,7 @@ from leg_testbench.muscles import vmr_leg_muscles
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .muscle_isometric import KinematicMuscleControl, muscle_plot
+from .kinematic import INPUTS, SERVO_SLOT, kinematic_setup, muscle_plot
 
 PF_DEG, DF_DEG = 30.0, 10.0
 
@@ -42,6 +44,8 @@ class MuscleIsokinetic(Experiment):
         Param("frequency_hz", 1.0, "Hz", "sawtooth frequency", 0.05, 10.0),
         Param("sawtooth_width", 0.5, "", "rising fraction of the sawtooth (1: ramp, 0.5: triangle)", 0.0, 1.0),
     )
+    slots = (SERVO_SLOT,)
+    inputs = INPUTS
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         names = vmr_leg_muscles().names
@@ -57,12 +61,12 @@ class MuscleIsokinetic(Experiment):
             u[pf if t < half else df] = 1.0
             return u
 
-        return Setup(controller=KinematicMuscleControl(q_fun, u_fun, rig.definition.control_period, p["substeps"]))
+        return kinematic_setup(q_fun, u_fun, rig.definition.control_period, p["substeps"])
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
         result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         tr = result.trace
-        t, tau, q = tr.t, tr["controller/torque_ankle"], np.degrees(tr["controller/q_ankle"])
+        t, tau, q = tr.t, tr["probes/torque_ankle"], np.degrees(tr["probes/q_ankle"])
         half = 0.5 * p["duration_s"]
         settled_pf = (t >= 1.0) & (t < half)  # skip the first period (activation rise)
         settled_df = t >= half + 1.0

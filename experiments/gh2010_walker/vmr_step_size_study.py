@@ -10,8 +10,10 @@ error = max |τ_h − τ_ref| over the run as % of the maximum |τ_ref|, at the 
 measure), τ_ref the 0.08 ms run (τ_h linearly interpolated onto its grid). Compute time: the numba
 kernel over the whole 30 s per step size (best of 3), × 16 for the seed's 8 minutes.
 
-The study itself is offline (in metrics); the MuJoCo run replays the same walk kinematically on the
-rig's left leg with the muscles at 0.2 ms (hung up: ``rig_defaults`` sets ``mount=hanging``), for the recording.
+The study itself is offline (in metrics; plots reuse the run's study from ``run.setup.state``); the
+MuJoCo run replays the same walk kinematically on the rig's left leg with the muscles at 0.2 ms (hung
+up: ``rig_defaults`` sets ``mount=hanging``), for the recording: the muscles measured by a probe, the
+leg held on the prescribed angles by controller slot ``servo`` (see :mod:`.kinematic`).
 Metrics: ``error_pct_at_0_18ms``, ``largest_stable_step_ms`` (largest step whose run stays finite and
 within 100 % error), ``seconds_per_8min_walk_at_0_18ms`` (seed 002 C-MEX: 0.058 s), per-step tables.
 """
@@ -32,7 +34,7 @@ from leg_testbench.muscles import vmr as vmr_kernels
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .muscle_isometric import KinematicMuscleControl, muscle_plot
+from .kinematic import INPUTS, SERVO_SLOT, kinematic_setup, muscle_plot
 
 # Winter (1987) Table 3.32, natural cadence, mean hip flexion, knee flexion, ankle dorsiflexion [deg]
 # every 2 % of the stride from heel strike.
@@ -165,17 +167,19 @@ class VMRStepSizeStudy(Experiment):
         Param("stride_s", 1.14, "s", "stride time of the repeated Winter gait cycle (estimate)", 0.5, 3.0),
         Param("study_duration_s", 30.0, "s", "simulated walking per step size (seed: 30 s)", 1.0, 600.0),
     )
+    slots = (SERVO_SLOT,)
+    inputs = INPUTS
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         names = vmr_leg_muscles().names
         stride = p["stride_s"]
         q_fun = lambda t: gait_angles(np.array([t]), stride)[0]
         u_fun = lambda t: excitations(np.array([t]), names)[0]
-        return Setup(controller=KinematicMuscleControl(q_fun, u_fun, rig.definition.control_period, 5))
+        return kinematic_setup(q_fun, u_fun, rig.definition.control_period, 5)
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
         result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
-        study = step_size_study(p["study_duration_s"], p["stride_s"])
+        study = self._study(run)
         rows = study["rows"]
         by = {r["step_ms"]: r for r in rows}
         stable = [r["step_ms"] for r in rows if r["finite"] and r["error_pct"] < 100.0]
@@ -192,14 +196,21 @@ class VMRStepSizeStudy(Experiment):
             m[f"error_pct_at_{key}ms"] = r["error_pct"]
             m[f"rms_error_pct_at_{key}ms"] = r["rms_error_pct"]
             m[f"wall_s_per_sim_s_at_{key}ms"] = r["wall_s_per_sim_s"]
-        self._last_study = study
         return m
+
+    @staticmethod
+    def _study(run: RunContext) -> dict[str, Any]:
+        """The offline study of this run's parameters, computed once per run (kept in its setup's state)."""
+        state = run.setup.state
+        if "study" not in state:
+            state["study"] = step_size_study(run.params["study_duration_s"], run.params["stride_s"])
+        return state["study"]
 
     def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
         result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import _figure
 
-        study = getattr(self, "_last_study", None) or step_size_study(p["study_duration_s"], p["stride_s"])
+        study = self._study(run)
         rows = study["rows"]
         h = [r["step_ms"] for r in rows]
         plt, fig, axes = _figure(1, 2, (10.0, 4.0))

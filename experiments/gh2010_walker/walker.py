@@ -1,13 +1,18 @@
 """``gh2010-walker``: the Geyer & Herr (2010) reflex walker, driven only by the reflex controller.
 
-The 14 virtual GH muscles (4 substeps per 1 ms control period, seed 001 §III-B) and the reflex
-layer run in the controller (controllers/reflex_geyer_herr.py); the walker's joints receive the
-muscle torques. Sensors: joint and trunk-pitch encoders (near-ideal), vertical GRF per leg (heel +
-ball points of the rig's GH ground model, or MuJoCo touch sensors with ``contact=mujoco``; stance when
-> 10 N; load factor λ = GRF / (m_HAT g), the reference's port of the thigh load sensor, §3.2/§4.3). Initial state reference §4.5: left leg
-stance (GH ankle 85°, knee 175°, hip 175°), right leg swing (90°, 175°, 140°), all segments at
-1.3 m/s forward, HAT upright, left foot on the ground. Nominal gains: Geyer's code ([CTRL],
-``gains=code``) or SCONE's paper proxy (``gains=paper``).
+Controller slot ``reflex`` (the only one; ``GH2010Control`` of controllers/gh2010_walker.py): the
+14 virtual GH muscles (4 substeps per 1 ms control period, seed 001 §III-B) and the reflex layer
+(controllers/reflex_geyer_herr.py) run in the controller, as on COMAN; the walker's six joint motors
+receive the muscle torques. The slot reads the joint encoders, the knee velocities, trunk pitch and
+its rate, and each leg's vertical GRF (:func:`~leg_testbench.controllers.gh2010_walker.reflex_sensors`),
+and writes the six motors; the protocol gives it no inputs (the start state is the plant's).
+
+Sensors: joint and trunk-pitch encoders (near-ideal), vertical GRF per leg (heel + ball points of the
+rig's GH ground model, or MuJoCo touch sensors with ``contact=mujoco``; stance when > 10 N; load factor
+λ = GRF / (m_HAT g), the reference's port of the thigh load sensor, §3.2/§4.3). Initial state
+reference §4.5: left leg stance (GH ankle 85°, knee 175°, hip 175°), right leg swing (90°, 175°,
+140°), all segments at 1.3 m/s forward, HAT upright, left foot on the ground. Nominal gains: Geyer's
+code ([CTRL], ``gains=code``) or SCONE's paper proxy (``gains=paper``).
 
 ``--set ground=treadmill`` puts the walker on the common treadmill (belt at ``treadmill_speed``,
 default 1.3 m/s; the walker starts at 1.3 m/s over the belt, i.e. initial_speed − belt speed in the
@@ -15,9 +20,12 @@ world), with the GH ground forces acting between the feet and the belt.
 
 Metrics: walk_time_s (until the hip drops below 0.6 m or the trunk pitches past 60°, or the end),
 fell, mean_speed_m_s (mean forward hip speed over the walk, relative to the ground or belt), stride_time_s (mean interval between left
-touch-downs after the first 2 s), steps, effort (mean Σ S² of the 14 muscles), gh_cost (the optimiser's staged cost, see
-:func:`staged_cost`); plots: left-leg muscle stimulations over the normalised gait cycle, and
-``gait_traces.png`` (GRF, joint angles, stance/DS, stimulations over the last 3 s).
+touch-downs after the first 2 s), steps, effort (mean Σ S² of the 14 muscles: the stimulations a muscle-driven
+controller reports as its signals ``stim_<l|r>_<MUSCLE>``, as the shipped one does; None for a controller
+that reports none), gh_cost (the optimiser's staged cost, see :func:`staged_cost`; None for a full walk
+without effort); plots: left-leg muscle stimulations (or, without them, the left joint torques)
+over the normalised gait cycle, and ``gait_traces.png`` (GRF, joint angles, measured stance/double
+support, stimulations or joint torques over the last 3 s).
 
 Optimisation: ``tunable`` = 20 reflex gains/offsets (TUNABLE_GAINS, bounds around the code set),
 ``cost_metric`` = ``gh_cost``; campaigns need ``--set fall_stops=false`` (the optimiser scores a
@@ -36,19 +44,20 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from leg_testbench.controllers.reflex_geyer_herr import MUSCLES, GeyerHerrController, GHReflexParams
-from leg_testbench.control import RigIO, SignalFrame
+from leg_testbench.control import ControllerContext, Slot
+from leg_testbench.controllers.gh2010_walker import JOINTS as CONTROL_JOINTS
+from leg_testbench.controllers.gh2010_walker import STIM_NAMES, GH2010Control, reflex_sensors
+from leg_testbench.controllers.reflex_geyer_herr import MUSCLES, GHReflexParams
 from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.gait import detect_events
 from leg_testbench.models import MODELS_DIR
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .rig import GH_SIGN, JOINTS, M_HAT, from_gh, to_gh
+from .rig import JOINTS, from_gh
 
 # reference §4.5, GH inner angles [deg]
 INITIAL_GH_DEG = {"l_ankle": 85.0, "l_knee": 175.0, "l_hip": 175.0, "r_ankle": 90.0, "r_knee": 175.0, "r_hip": 140.0}
-STIM_NAMES = tuple(f"stim_{s}{m}" for s in ("l_", "r_") for m in MUSCLES)
 
 
 # Tunable reflex gains and offsets (the quantities Geyer's parameterised [CTRL] copy scales,
@@ -79,57 +88,33 @@ def reflex_params(p: Mapping[str, Any]) -> GHReflexParams:
     return replace(base, **set_)
 
 
-class GH2010Control:
-    """Composition: rig sensors -> GH conventions -> GeyerHerrController -> actuator torques."""
-
-    def __init__(self, p: Mapping[str, Any], period: float = 1e-3):
-        self.period = period
-        self.law = GeyerHerrController(reflex_params(p), period=period, substeps=p["substeps"],
-                                       stance_threshold=p["stance_threshold_n"], load_weight=M_HAT * 9.81)
-        self._cmd = {j: 0.0 for j in JOINTS}
-        self._signals = {**{k: 0.0 for k in STIM_NAMES}, "stance_l": 0.0, "stance_r": 0.0, "ds_l": 0.0, "ds_r": 0.0}
-        self._started = False
-        self._q = np.zeros(6)
-        self._phi = np.zeros(6)
-        self._cmdv = np.zeros(6)
-
-    def reset(self, io: RigIO) -> None:
-        names = [s.name for s in io.sensors]
-        self._iq = np.array([names.index(j) for j in JOINTS])
-        self._iv = np.array([names.index(f"{j}_velocity") for j in JOINTS])
-        self._ip = names.index("trunk_pitch") if "trunk_pitch" in names else -1
-        self._ipv = names.index("trunk_pitch_velocity") if "trunk_pitch" in names else -1
-        # vertical GRF per leg: one sensor (MuJoCo contact) or heel + ball (GH contact device)
-        self._ig = tuple([names.index(f"{s}_grf")] if f"{s}_grf" in names else
-                         [names.index(f"{s}_heel_grf"), names.index(f"{s}_ball_grf")] for s in "lr")
-        g = [list(ix) + [-1] * (2 - len(ix)) for ix in self._ig]
-        self._layout = np.array([*self._iq, self._iv[1], self._iv[4], self._ip, self._ipv, *g[0], *g[1]],
-                                dtype=np.int64)
-        self._started = False
-
-    def step(self, t: float, y: SignalFrame) -> Mapping[str, float]:
-        v = y.values
-        if not self._started:
-            np.take(v, self._iq, out=self._q)
-            np.multiply(self._q, GH_SIGN, out=self._phi)
-            self._phi += _GH_OFFSET
-            self.law.reset(self._phi)
-            self._started = True
-        out = self.law.step_sensors(self._layout, GH_SIGN, _GH_OFFSET, v, self._phi, self._cmdv)
-        cmd = self._cmd
-        for i, j in enumerate(JOINTS):
-            cmd[j] = out[i]
-        return cmd
-
-    def signals(self) -> Mapping[str, float]:
-        s, stim, sig = self._signals, self.law.reflex.stim, self.law.reflex.signals
-        for i, k in enumerate(STIM_NAMES):
-            s[k] = stim[i]
-        s["stance_l"], s["stance_r"], s["ds_l"], s["ds_r"] = sig[0], sig[1], sig[2], sig[3]
-        return s
+def reflex_control(ctx: ControllerContext) -> GH2010Control:
+    """The shipped controller of slot ``reflex``: the gain set of the run's parameters (:func:`reflex_params`),
+    ``substeps`` and ``stance_threshold_n``, the load normalised by the rig's m_HAT g."""
+    p = ctx.params
+    return GH2010Control(reflex_params(p), ctx.period, p["substeps"], p["stance_threshold_n"],
+                         ctx.constants["m_hat"] * ctx.constants["g"])
 
 
-_GH_OFFSET = to_gh(np.zeros(6))
+REFLEX_SLOT = "Geyer–Herr reflexes on 14 virtual muscles: joint encoders, knee rates, trunk pitch, GRF -> joint torques"
+
+
+def rig_sensor_names(rig: Rig) -> tuple[str, ...]:
+    """The names of the rig's sensor outputs (encoder velocities included)."""
+    out = []
+    for spec in rig.sensor_specs:
+        out.append(spec.name)
+        if getattr(spec, "velocity", None):
+            out.append(spec.velocity)
+    return tuple(out)
+
+
+def stimulations(trace) -> np.ndarray | None:
+    """(n, 14) stimulations the main slot's controller reported (signals ``stim_<l|r>_<MUSCLE>``), or None."""
+    names = [f"controller/{k}" for k in STIM_NAMES]
+    if not all(n in trace for n in names):
+        return None
+    return np.column_stack([trace[n] for n in names])
 
 
 def belt_speed(rig: Rig) -> float:
@@ -226,7 +211,7 @@ def touchdowns(t: np.ndarray, grf: np.ndarray, threshold: float, min_swing: floa
 class GH2010Walker(Experiment):
     name = "gh2010-walker"
     rig = "gh2010_walker"
-    controller = "reflex_geyer_herr"
+    controller = "gh2010_walker (Geyer–Herr reflexes + 14 virtual muscles)"
     description = "Geyer–Herr 2010 reflex walker: 14 virtual muscles, reflexes only, nominal gains"
     duration = 30.0
     params = (
@@ -242,22 +227,27 @@ class GH2010Walker(Experiment):
 
     tunable = TUNABLE_GAINS
     cost_metric = "gh_cost"
+    slots = (Slot("reflex", REFLEX_SLOT, reflex_sensors(()), CONTROL_JOINTS),)
+    main_signals = ("true/root_x", "true/root_pitch", "true/l_hip", "true/l_knee", "true/l_ankle")
+    main_metrics = ("walk_time_s", "mean_speed_m_s", "steps", "effort", "gh_cost")
+
+    def slot_table(self, rig: Rig, p: Mapping[str, Any]) -> tuple[Slot, ...]:
+        """The GRF sensors follow the contact model, the trunk-pitch encoder the mount."""
+        return (Slot("reflex", REFLEX_SLOT, reflex_sensors(rig_sensor_names(rig)), CONTROL_JOINTS,
+                     rig.definition.control_period),)
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         free = rig.params["mount"] == "free"
-        return Setup(controller=GH2010Control(p, rig.definition.control_period), initial_qpos=initial_pose(rig),
+        fall = fall_check(rig, p["fall_stops"]) if free else None
+        return Setup(controllers={"reflex": reflex_control}, initial_qpos=initial_pose(rig),
                      devices=(InitialVelocity(p["initial_speed"] - belt_speed(rig)),) if free else (),
-                     safety=self._register_fall(fall_check(rig, p["fall_stops"])) if free else None)
-
-    def _register_fall(self, check: FallCheck) -> FallCheck:
-        self._fall = check  # metrics() of the same run reads its fall time
-        return check
+                     safety=fall, state={"fall": fall})  # metrics() of this run reads its fall time
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
         result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         tr = result.trace
         t = tr.t
-        fall = getattr(self, "_fall", None)
+        fall = run.setup.state.get("fall")
         # walk time: the first fall, else the end of the trace (data.time can be reset by MuJoCo on a
         # divergence, the trace's last tick cannot)
         end = float(t[-1]) if t.size else 0.0
@@ -270,9 +260,15 @@ class GH2010Walker(Experiment):
             m["distance_m"] = float(x[w][-1] - x[0])
             # speed over the ground surface: on a treadmill the belt speed is added
             m["mean_speed_m_s"] = float((x[w][-1] - x[0]) / max(t[w][-1] - t[0], 1e-9)) + belt_speed(rig)
-        stim = np.column_stack([tr[f"controller/{k}"] for k in STIM_NAMES])[t <= walk]
-        m["effort"] = float(np.mean(np.sum(stim ** 2, axis=1))) if len(stim) else math.nan
-        m["gh_cost"] = staged_cost(walk, p["duration_s"], full, m.get("mean_speed_m_s", 0.0), m["effort"])
+        stim = stimulations(tr)
+        if stim is not None:
+            stim = stim[t <= walk]
+            m["effort"] = float(np.mean(np.sum(stim ** 2, axis=1))) if len(stim) else math.nan
+        else:  # a controller without muscles (or one that does not report them)
+            m["effort"] = math.nan
+        # a fall is scored on its walking time alone; a full walk needs the effort
+        m["gh_cost"] = (staged_cost(walk, p["duration_s"], full, m.get("mean_speed_m_s", 0.0), m["effort"])
+                        if stim is not None or not full else math.nan)
         td = touchdowns(t, foot_grf(tr, "l"), p["stance_threshold_n"])
         td_r = touchdowns(t, foot_grf(tr, "r"), p["stance_threshold_n"])
         m["steps"] = int(len(td) + len(td_r))
@@ -287,12 +283,13 @@ class GH2010Walker(Experiment):
         tr = result.trace
         t = tr.t
         td = touchdowns(t, foot_grf(tr, "l"), p["stance_threshold_n"])
-        plt, fig, axes = _figure(len(MUSCLES), 1, (6.0, 10.0))
+        channels = leg_channels(tr, "l")
+        stim = stimulations(tr) is not None
+        plt, fig, axes = _figure(len(channels), 1, (6.0, 10.0 if stim else 6.0))
         grid = np.linspace(0, 100, 101)
         cycles = [(a, b) for a, b in zip(td[:-1], td[1:]) if b - a < 3.0]
-        for i, mname in enumerate(MUSCLES):
+        for i, (label, s) in enumerate(channels):
             ax = axes[i, 0]
-            s = tr[f"controller/stim_l_{mname}"]
             if cycles:
                 for a, b in cycles:
                     w = (t >= a) & (t < b)
@@ -303,11 +300,13 @@ class GH2010Walker(Experiment):
                 ax.set_xlim(0, 100)
             else:
                 ax.plot(t, s, color="k", lw=0.8)
-            ax.set_ylabel(f"S {mname}")
-            ax.set_ylim(0, 1.05)
+            ax.set_ylabel(label)
+            if stim:
+                ax.set_ylim(0, 1.05)
         axes[-1, 0].set_xlabel("% gait cycle (left touch-down)" if cycles else "time [s] (no full gait cycle)")
-        fig.suptitle(f"GH2010 walker, left-leg stimulations ({len(cycles)} cycles)")
-        path = out_dir / "stimulation_per_cycle.png"
+        what = "stimulations" if stim else "joint torques"
+        fig.suptitle(f"GH2010 walker, left-leg {what} ({len(cycles)} cycles)")
+        path = out_dir / ("stimulation_per_cycle.png" if stim else "torque_per_cycle.png")
         fig.savefig(path, dpi=100)
         plt.close(fig)
         return [path, self._plot_traces(result, p, out_dir)]
@@ -315,26 +314,29 @@ class GH2010Walker(Experiment):
     @staticmethod
     def _plot_traces(result: RunResult, p: Mapping[str, Any], out_dir: Path, window: float = 3.0) -> Path:
         """The last ``window`` seconds (up to the fall or the end): vertical GRF per leg, joint angles
-        (natural convention) and trunk pitch, stance/DS flags, stimulations of both legs."""
+        (natural convention) and trunk pitch, measured stance (GRF above the threshold) and double
+        support, the stimulations (or joint torques) of both legs."""
         from leg_testbench.plots import _figure
 
         tr = result.trace
         t = tr.t
         w = t >= t[-1] - window
+        thr = p["stance_threshold_n"]
+        stance = {s: (foot_grf(tr, s) > thr).astype(float) for s in "lr"}
         plt, fig, axes = _figure(5, 1, (9.0, 12.0))
         for s, c in (("l", "tab:blue"), ("r", "tab:red")):
             axes[0, 0].plot(t[w], foot_grf(tr, s)[w], color=c, lw=0.8, label=f"{s} GRF")
             for j, ls in (("hip", "-"), ("knee", "--"), ("ankle", ":")):
                 if f"true/{s}_{j}" in tr:
                     axes[1, 0].plot(t[w], np.degrees(tr[f"true/{s}_{j}"][w]), color=c, ls=ls, lw=0.8, label=f"{s}_{j}")
-            axes[2, 0].plot(t[w], tr[f"controller/stance_{s}"][w] + (0.02 if s == "r" else 0.0), color=c, lw=0.8,
-                            label=f"stance {s}")
-            axes[2, 0].plot(t[w], 0.5 * tr[f"controller/ds_{s}"][w], color=c, ls="--", lw=0.8, label=f"DS {s} (x0.5)")
-            for mname in MUSCLES:
-                axes[3 if s == "l" else 4, 0].plot(t[w], tr[f"controller/stim_{s}_{mname}"][w], lw=0.8, label=mname)
+            axes[2, 0].plot(t[w], stance[s][w] + (0.02 if s == "r" else 0.0), color=c, lw=0.8, label=f"stance {s}")
+            for label, x in leg_channels(tr, s):
+                axes[3 if s == "l" else 4, 0].plot(t[w], x[w], lw=0.8, label=label)
+        axes[2, 0].plot(t[w], 0.5 * (stance["l"] * stance["r"])[w], color="k", ls="--", lw=0.8, label="DS (x0.5)")
         if "true/root_pitch" in tr:
             axes[1, 0].plot(t[w], np.degrees(tr["true/root_pitch"][w]), color="k", lw=0.8, label="trunk pitch")
-        for ax, lab in zip(axes[:, 0], ("GRF z [N]", "angle [deg]", "flags", "S left", "S right")):
+        unit = "S" if stimulations(tr) is not None else "torque [N m]"
+        for ax, lab in zip(axes[:, 0], ("GRF z [N]", "angle [deg]", "flags", f"{unit} left", f"{unit} right")):
             ax.set_ylabel(lab)
             ax.legend(fontsize=6, ncol=4, loc="upper left")
         axes[-1, 0].set_xlabel("time [s]")
@@ -343,6 +345,15 @@ class GH2010Walker(Experiment):
         fig.savefig(path, dpi=90)
         plt.close(fig)
         return path
+
+
+def leg_channels(trace, side: str) -> list[tuple[str, np.ndarray]]:
+    """One leg's muscle stimulations (label, values), when the controller reports them, else the leg's
+    commanded joint torques [N m]."""
+    if stimulations(trace) is not None:
+        return [(f"S {m}", trace[f"controller/stim_{side}_{m}"]) for m in MUSCLES]
+    return [(f"τ {side}_{j} [N m]", trace[f"commands/{side}_{j}"]) for j in ("hip", "knee", "ankle")
+            if f"commands/{side}_{j}" in trace]
 
 
 EXPERIMENT = GH2010Walker()
