@@ -24,7 +24,7 @@ def run(overrides, duration, initial=None, seed=0):
 
 
 def errors(trace):
-    return {j: trace[f"true/{j}"] - trace[f"controller/{j}_reference"] for j in ("ankle", "knee")}
+    return {j: trace[f"true/{j}"] - trace[f"reference/{j}"] for j in ("ankle", "knee")}
 
 
 def test_gains_of_table_iii_are_critically_damped_at_omega_13():
@@ -87,3 +87,45 @@ def test_knee_drive_power_limits_tracking_at_high_frequency():
     # With the seed's 10 W knee peak power and motor-side friction, the knee saturates.
     hard = run({"frequency_hz": 0.5, "friction_side": "motor"}, 4.0)
     assert hard.drive_saturation["knee_torque"] > 0.1
+
+
+def test_reference_inputs_give_the_controller_the_seed_reference_bit_for_bit():
+    """reference/* are natural (ankle = π - ψ); the controller's π - ankle is ψ again, exactly."""
+    from leg_testbench.experiments.int2bot.control import FrictionSwitch, ReferenceInput
+    from leg_testbench.experiments.int2bot.squat import SquatReference
+
+    reference = SquatReference(0.7)
+    source = ReferenceInput(reference)
+    out = np.zeros(len(source.infos))
+    for t in np.arange(0.0, 3.0, 0.00137):
+        q, qd, qdd = (a.copy() for a in reference(t))
+        source.read(t, None, out)
+        assert (math.pi - out[0], out[1]) == (q[0], q[1])
+        assert (-out[2], out[3], -out[4], out[5]) == (qd[0], qd[1], qdd[0], qdd[1])
+    switch = np.zeros(1)
+    for at, t, on in ((2.25, 2.2499, 0.0), (2.25, 2.25, 1.0), (math.inf, 1e6, 0.0)):
+        FrictionSwitch(at).read(t, None, switch)
+        assert switch[0] == on
+
+
+def test_the_controller_adds_compensation_only_while_the_protocol_switch_is_on():
+    from leg_testbench.control import RigIO, SignalFrame, SignalInfo
+    from leg_testbench.controllers.int2bot_tracking import READS, Int2BotTrackingController
+    from leg_testbench.registry import get_rig
+    from leg_testbench.rig import Rig
+
+    rig = Rig(get_rig("int2bot"))
+    p = {q.name: q.default for q in SQUAT.params}
+    controller = Int2BotTrackingController(p, rig.constants, 0.001)
+    controller.reset(RigIO("int2bot", tuple(SignalInfo(n, "") for n in READS), ()))
+    y = SignalFrame(READS)
+    y.values[:] = [0.3, 0.5, 0.2, -0.4, 0.31, 0.52, 0.25, -0.3, 1.0, 2.0, 0.0]
+    off = dict(controller.step(0.0, y))
+    assert controller.signals()["friction_comp_on"] == 0.0
+    y.values[-1] = 1.0
+    on = dict(controller.step(0.0, y))
+    s = controller.signals()
+    assert s["friction_comp_on"] == 1.0 and s["knee_friction_comp"] != 0.0
+    for joint in ("ankle", "knee"):
+        assert on[f"{joint}_torque"] == pytest.approx(off[f"{joint}_torque"] + s[f"{joint}_friction_comp"], abs=1e-12)
+    assert s["ankle_reference"] == 0.31 and s["knee_error"] == pytest.approx(0.5 - 0.52)

@@ -115,10 +115,10 @@ def test_robot_tracks_its_reference_and_does_not_stop_before_it(fast_run):
     # Bound: computed torque with a matched model leaves the error from the encoder velocity
     # estimate's lag τ_v (the rig's low-pass): the D term then adds k_v τ_v q̈ to the commanded
     # acceleration, so |e| ≈ k_v τ_v |q̈_d| / k_p. Twice its mean over the run bounds the mean error.
-    qdd = prepared.controller.table.qdd[: tr.t.size, 1]
+    qdd = prepared.setup.state["reference"].qdd[: tr.t.size, 1]
     tau_v = 1.0 / (2.0 * math.pi * prepared.rig.params["encoder_velocity_cutoff_hz"])
     bound = 2.0 * p["kv"] * tau_v / p["kp"] * np.mean(np.abs(qdd))
-    error = np.abs(tr["true/knee"] - tr["controller/knee_reference"])
+    error = np.abs(tr["true/knee"] - tr["reference/knee"])
     assert np.mean(error) < bound
     assert m["mean_abs_error_knee_deg"] < math.degrees(bound) < 0.2
     assert m["robot_stop_s"] >= m["human_stop_s"] + m["reference_stop_delay_s"]  # causality
@@ -126,10 +126,12 @@ def test_robot_tracks_its_reference_and_does_not_stop_before_it(fast_run):
     # The knee reference lags the human at least by the tracker latency and less than the run allows.
     assert p["tracker_latency_s"] < m["reference_start_delay_s"] < 1.0
     # The vibrotactile command recorded in the trace is the law applied to the low-passed knee load.
-    load_max = prepared.controller.feedback.load_max
-    expected = np.minimum(np.abs(tr["controller/knee_load_filtered"]) / load_max, 1.0)
-    assert np.allclose(tr["controller/vibration_rf_amplitude"], expected, rtol=0, atol=1e-12)
-    assert np.all(tr["controller/vibration_rf_frequency_hz"] == p["vibration_frequency_hz"])
+    load_max = prepared.setup.state["feedback"].load_max
+    expected = np.minimum(np.abs(tr["probes/knee_load_filtered"]) / load_max, 1.0)
+    assert np.allclose(tr["probes/vibration_rf_amplitude"], expected, rtol=0, atol=1e-12)
+    assert np.all(tr["probes/vibration_rf_frequency_hz"] == p["vibration_frequency_hz"])
+    # ... of the load the knee drive's torque sensor reports
+    np.testing.assert_array_equal(tr["probes/knee_load"], tr["sensors/knee_motor_torque"])
     assert m["vibration_rf_amplitude_peak"] > 0.5  # a deep squat loads the knee near the thigh's static peak
 
 
@@ -141,5 +143,67 @@ def test_same_seed_same_metrics_other_seed_other_noise(fast_run):
     assert m1.keys() == m2.keys()
     for key in m1:
         assert m1[key] == m2[key] or (math.isnan(m1[key]) and math.isnan(m2[key])), key
-    other = prepare(EXPERIMENT, {"speed": "fast"}, seed=6).controller.table.q
-    assert not np.array_equal(other, prepared.controller.table.q)
+    other = prepare(EXPERIMENT, {"speed": "fast"}, seed=6).setup.state["reference"].q
+    assert not np.array_equal(other, prepared.setup.state["reference"].q)
+
+
+class _Zeros:
+    """A user's controller that commands nothing."""
+
+    def __init__(self, ctx):
+        self.period = ctx.period
+
+    def reset(self, io):
+        pass
+
+    def step(self, t, y):
+        return {"ankle_torque": 0.0, "knee_torque": 0.0}
+
+    def signals(self):
+        return {}
+
+
+def test_human_side_and_vibrotactile_feedback_are_the_protocols_whatever_controller_drives():
+    traces = {}
+    for name, chosen in (("default", None), ("zeros", {"joints": _Zeros})):
+        prepared = prepare(EXPERIMENT, {"speed": "fast"}, seed=2, duration=0.4, controllers=chosen)
+        traces[name] = prepared.runner().run(0.4, prepared.setup.initial_qpos).trace
+        feedback = prepared.setup.state["feedback"]
+    default, zeros = traces["default"], traces["zeros"]
+    assert not np.array_equal(default["commands/knee_torque"], zeros["commands/knee_torque"])
+    for column in ("reference/knee", "reference/ankle_acceleration", "probes/tracker_knee", "probes/knee_reference_fused"):
+        np.testing.assert_array_equal(default[column], zeros[column])
+    tr = zeros
+    np.testing.assert_array_equal(tr["probes/knee_load"], tr["sensors/knee_motor_torque"])
+    alpha = math.exp(-2.0 * math.pi * params()["vibration_load_filter_hz"] * DT)
+    load, expected = 0.0, []
+    for x in tr["sensors/knee_motor_torque"]:
+        load = alpha * load + (1.0 - alpha) * x
+        expected.append(feedback.command(load)[0])
+    np.testing.assert_array_equal(tr["probes/vibration_rf_amplitude"], expected)
+
+
+class _Delegate:
+    """A user's controller that wraps the shipped one."""
+
+    def __init__(self, ctx):
+        self.inner = ctx.default()
+        self.period = self.inner.period
+
+    def reset(self, io):
+        self.inner.reset(io)
+
+    def step(self, t, y):
+        return self.inner.step(t, y)
+
+    def signals(self):
+        return self.inner.signals()
+
+
+def test_a_controller_that_delegates_to_the_shipped_one_gives_the_default_metrics():
+    import leg_testbench as lt
+
+    default = lt.run("int2bot-mirror", duration=1.2, overrides={"speed": "fast"}, seed=4)
+    mine = lt.run("int2bot-mirror", controller=_Delegate, duration=1.2, overrides={"speed": "fast"}, seed=4)
+    assert default.status == mine.status == "ok"
+    assert default.metrics and mine.metrics == default.metrics

@@ -21,8 +21,13 @@ reference and their reduction by fusion (``fusion_reference_*``, always), the ro
 without fusion and their reduction (``fusion_*_delay_reduction_pct``, when the baseline run exists);
 tracking errors; reference jitter at rest; the knee load and the vibrotactile commands.
 
-The vibrotactile feedback (controllers.vibrotactile) is computed every control tick from the
-robot's knee torque sensor (low-passed) and recorded as controller signals (trace, Rerun, MCAP).
+Controller slot ``joints``, as in int2bot-squat (shipped: controllers/int2bot_tracking.py): the
+robot's reference (the selected row of the human-side table) reaches it as the inputs
+``reference/{ankle,knee}[_velocity|_acceleration]`` (natural convention), the compensation switch as
+``protocol/friction_compensation_on``. The vibrotactile feedback (controllers.vibrotactile) is the
+orthosis's, not the robot controller's: a probe computes it every control tick from the robot's knee
+torque sensor (low-passed), whatever controller fills the slot, and records it with the human-side
+streams (tracker, orthosis encoder, both knee references) as ``probes/*`` (trace, Rerun, MCAP).
 
 Estimates (the seed gives none of these): tracker latency 0.1 s (Kinect v1 skeleton stream: 30 fps,
 about 0.1 s at best; Livingston et al., IEEE VR 2012, measured the SDK skeleton's latency on that
@@ -43,7 +48,6 @@ from typing import Any
 import numpy as np
 
 from leg_testbench.controllers.vibrotactile import BAND_HZ, MODES, VibrotactileFeedback, static_knee_load_max
-from leg_testbench.control import RigIO, SignalFrame
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
@@ -51,7 +55,7 @@ from leg_testbench.sim import RunResult
 
 from .human_squat import (KNEE_RANGE_DEG, Generator, HumanSquat, MirrorPipeline, OrthosisEncoder,
                           SkeletonTracker, build_pipeline, motion_interval)
-from .control import CONTROL_PARAMS, Int2BotTrackingController
+from .control import CONTROL_PARAMS, INPUTS, SLOT, FrictionSwitch, ReferenceInput, switch_time, tracking_controller
 
 # Seed Fig. 6 / §V-B (camera at 1000 fps, one subject): durations and delays [s].
 SEED_FIG6 = {
@@ -125,65 +129,71 @@ class TableReference:
         self.q, self.qd, self.qdd = (np.ascontiguousarray(a) for a in (q, qd, qdd))
         self.dt = dt
         self.last = len(self.q) - 1
-        self.i = 0
 
     def index(self, t: float) -> int:
         i = int(t / self.dt + 0.5)
         return i if i < self.last else self.last
 
     def __call__(self, t: float):
-        i = self.i = self.index(t)
+        i = self.index(t)
         return self.q[i], self.qd[i], self.qdd[i]
 
 
-class Int2BotMirrorController(Int2BotTrackingController):
-    """The int2bot-squat controller on a table reference, plus the orthosis's vibrotactile feedback.
+class PipelineProbe:
+    """The human-side streams at each tick (natural joint convention, rad), traced as ``probes/<name>``:
+    the tracker's ankle and knee, the orthosis encoder, the fused knee and both knee references
+    (tracker-only and fused; the robot is given the one its ``fusion`` setting selects)."""
 
-    Extra signals (natural joint convention, rad): the tracker's ankle and knee, the orthosis encoder,
-    the fused knee, both knee references (tracker-only and fused) and, per vibration motor (rf: rectus
-    femoris, am: adductor magnus) amplitude (0–1) and frequency [Hz], and the knee load [N m] from the
-    knee drive's torque sensor, raw and low-passed (the vibration law sees the low-passed one).
+    names = ("tracker_ankle", "tracker_knee", "orthosis_knee", "fused_knee", "knee_reference_kinect",
+             "knee_reference_fused")
+
+    def __init__(self, pipe: MirrorPipeline, table: TableReference):
+        self.table = table
+        self.columns = (np.pi - pipe.tracker[:, 0], pipe.tracker[:, 1], pipe.encoder, pipe.fused,
+                        pipe.kinect[0][:, 1], pipe.fused_knee[0])
+
+    def read(self, t: float, data, out: np.ndarray) -> None:
+        i = self.table.index(t)
+        for k, column in enumerate(self.columns):
+            out[k] = column[i]
+
+
+class OrthosisFeedback:
+    """The orthosis's vibrotactile feedback (controllers.vibrotactile), traced as ``probes/<name>``.
+
+    The protocol's device, not the robot's controller: it is computed at every control tick from the
+    robot's knee load as the knee drive's torque sensor reports it (``knee_motor_torque``, noiseless:
+    the actuator force), low-passed, whatever controller drives the robot. Signals: the knee load [N m],
+    raw and low-passed (the vibration law sees the low-passed one) and, per vibration motor (rf: rectus
+    femoris, am: adductor magnus), amplitude (0–1) and frequency [Hz].
     """
 
-    def __init__(self, pipe: MirrorPipeline, fusion: bool, p: Mapping, constants: Mapping[str, float],
-                 period: float, feedback: VibrotactileFeedback):
-        q, qd, qdd = pipe.reference(fusion)
-        table = TableReference(q, qd, qdd, period)
-        super().__init__(table, p, constants, period)
-        self.table = table
-        self.feedback = feedback
-        self.gains = (p["vibration_gain_rf"], p["vibration_gain_am"])
-        self._streams = (
-            ("tracker_ankle", np.pi - pipe.tracker[:, 0]), ("tracker_knee", pipe.tracker[:, 1]),
-            ("orthosis_knee", pipe.encoder), ("fused_knee", pipe.fused),
-            ("knee_reference_kinect", pipe.kinect[0][:, 1]), ("knee_reference_fused", pipe.fused_knee[0]),
-        )
-        self._signals.update({name: 0.0 for name, _ in self._streams})
-        self._signals.update({"knee_load": 0.0, "knee_load_filtered": 0.0,
-                              "vibration_rf_amplitude": 0.0, "vibration_rf_frequency_hz": 0.0,
-                              "vibration_am_amplitude": 0.0, "vibration_am_frequency_hz": 0.0})
-        self._iload = -1
-        self._load_alpha = math.exp(-2.0 * math.pi * p["vibration_load_filter_hz"] * period)
-        self._load = 0.0
+    names = ("knee_load", "knee_load_filtered", "vibration_rf_amplitude", "vibration_rf_frequency_hz",
+             "vibration_am_amplitude", "vibration_am_frequency_hz")
 
-    def reset(self, io: RigIO) -> None:
-        super().reset(io)
-        self._iload = [s.name for s in io.sensors].index("knee_motor_torque")
+    def __init__(self, feedback: VibrotactileFeedback, gains: tuple[float, float], actuator: int,
+                 filter_hz: float, period: float):
+        self.feedback, self.gains, self.actuator = feedback, gains, actuator
+        self.filter_hz, self.period = filter_hz, period
+        self._alpha = self._nominal = math.exp(-2.0 * math.pi * filter_hz * period)
         self._load = 0.0
+        self._t = math.inf
 
-    def step(self, t: float, y: SignalFrame) -> Mapping[str, float]:
-        command = super().step(t, y)
-        i, s = self.table.i, self._signals
-        for name, column in self._streams:
-            s[name] = float(column[i])
-        load = float(y.values[self._iload])
-        s["knee_load"] = load
-        a = self._load_alpha
+    def read(self, t: float, data, out: np.ndarray) -> None:
+        if t < self._t:  # a new run: the filter starts at rest
+            self._load, self._alpha = 0.0, self._nominal
+        else:  # the runner ticks at the period of the controller in the slot, maybe not the shipped one's
+            dt = t - self._t
+            self._alpha = self._nominal if abs(dt - self.period) <= 1e-9 else \
+                math.exp(-2.0 * math.pi * self.filter_hz * dt)
+        self._t = t
+        load = float(data.actuator_force[self.actuator])
+        out[0] = load
+        a = self._alpha
         load = self._load = a * self._load + (1.0 - a) * load
-        s["knee_load_filtered"] = load
-        s["vibration_rf_amplitude"], s["vibration_rf_frequency_hz"] = self.feedback.command(load, self.gains[0])
-        s["vibration_am_amplitude"], s["vibration_am_frequency_hz"] = self.feedback.command(load, self.gains[1])
-        return command
+        out[1] = load
+        out[2], out[3] = self.feedback.command(load, self.gains[0])
+        out[4], out[5] = self.feedback.command(load, self.gains[1])
 
 
 def _delays(t, human, signal, theta) -> tuple[float, float, float, float, float]:
@@ -205,6 +215,10 @@ class Int2BotMirror(Experiment):
                    "encoder fusion, vibrotactile load feedback (seed Fig. 6)")
     duration = 8.0  # one slow squat (1 s rest + 4.93 s profile) and the robot's settling
     params = PARAMS
+    slots = (SLOT,)
+    inputs = INPUTS
+    main_signals = ("true/knee", "reference/knee", "true/ankle", "reference/ankle")
+    main_metrics = ("start_delay_s", "stop_delay_s", "mean_abs_error_knee_deg")
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         dt = rig.definition.control_period
@@ -216,9 +230,15 @@ class Int2BotMirror(Experiment):
             raise BadInput("--set vibration_load_max_nm must be > 0 (or 0 for the thigh's static load)")
         feedback = VibrotactileFeedback(load_max=load_max, mode=p["vibration_mode"],
                                         frequency_hz=p["vibration_frequency_hz"], amplitude=p["vibration_amplitude"])
-        controller = Int2BotMirrorController(pipe, p["fusion"], p, c, dt, feedback)
+        table = TableReference(*pipe.reference(p["fusion"]), dt)
+        orthosis = OrthosisFeedback(feedback, (p["vibration_gain_rf"], p["vibration_gain_am"]),
+                                    rig.actuator_id("knee_torque"), p["vibration_load_filter_hz"], dt)
         ankle0 = math.pi - pipe.kinect[0][0, 0]  # start the robot on its reference
-        return Setup(controller=controller, initial_qpos={"ankle": ankle0, "knee": float(controller.table.q[0, 1])})
+        return Setup(controllers={SLOT.name: tracking_controller},
+                     inputs=[ReferenceInput(table), FrictionSwitch(switch_time(p))],
+                     probes=[PipelineProbe(pipe, table), orthosis],
+                     initial_qpos={"ankle": ankle0, "knee": float(table.q[0, 1])},
+                     state={"pipeline": pipe, "reference": table, "feedback": feedback})
 
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
         # The same run (same seed, same tracker noise) in the other fusion mode: the robot's delays
@@ -245,9 +265,10 @@ class Int2BotMirror(Experiment):
                   "start_delay_s": r[3], "stop_delay_s": r[4]})
         if not p["squat_duration_s"]:
             m.update({f"seed_{k}_s": v for k, v in seed_fig.items()})
-        for label, column in (("tracker", "tracker_knee"), ("reference", "knee_reference"),
-                              ("reference_kinect", "knee_reference_kinect"), ("reference_fused", "knee_reference_fused")):
-            d = _delays(t, human_knee, tr[f"controller/{column}"], theta)
+        for label, column in (("tracker", "probes/tracker_knee"), ("reference", "reference/knee"),
+                              ("reference_kinect", "probes/knee_reference_kinect"),
+                              ("reference_fused", "probes/knee_reference_fused")):
+            d = _delays(t, human_knee, tr[column], theta)
             m[f"{label}_start_delay_s"], m[f"{label}_stop_delay_s"] = d[3], d[4]
             if label.startswith("reference_"):
                 m[f"{label}_duration_s"] = d[2]
@@ -263,7 +284,7 @@ class Int2BotMirror(Experiment):
                 m[f"fusion_{edge}_delay_reduction_pct"] = _pct(m[f"{edge}_delay_without_fusion_s"],
                                                                m[f"{edge}_delay_with_fusion_s"])
 
-        ref_knee, ref_ankle = tr["controller/knee_reference"], tr["controller/ankle_reference"]
+        ref_knee, ref_ankle = tr["reference/knee"], tr["reference/ankle"]
         rest_window = t < human.start  # the human stands still: what the reference does is jitter
         m["human_peak_knee_deg"] = float(np.degrees(human_knee.max()))
         m["reference_peak_knee_deg"] = float(np.degrees(ref_knee.max()))
@@ -280,9 +301,9 @@ class Int2BotMirror(Experiment):
         m["max_abs_error_ankle_deg"] = float(np.degrees(np.max(np.abs(ankle_err))))
         m["robot_mean_abs_error_to_human_knee_deg"] = float(np.degrees(np.mean(np.abs(tr["true/knee"] - human_knee))))
 
-        m["knee_load_peak_nm"] = float(np.max(np.abs(tr["controller/knee_load"])))
+        m["knee_load_peak_nm"] = float(np.max(np.abs(tr["probes/knee_load"])))
         for motor in ("rf", "am"):
-            amp, freq = tr[f"controller/vibration_{motor}_amplitude"], tr[f"controller/vibration_{motor}_frequency_hz"]
+            amp, freq = tr[f"probes/vibration_{motor}_amplitude"], tr[f"probes/vibration_{motor}_frequency_hz"]
             m[f"vibration_{motor}_amplitude_peak"] = float(amp.max())
             m[f"vibration_{motor}_amplitude_mean"] = float(amp.mean())
             m[f"vibration_{motor}_frequency_min_hz"] = float(freq.min())
@@ -320,11 +341,11 @@ def mirror_plot(result: RunResult, p: Mapping[str, Any], m: Mapping[str, float],
     fig, axes = plt.subplots(3, 1, figsize=(10.0, 9.0), sharex=True, constrained_layout=True)
     ax = axes[0]
     ax.plot(t, human[:, 1], color="k", lw=1.6, label="human")
-    ax.plot(t, np.degrees(tr["controller/tracker_knee"]), color="tab:orange", lw=0.7, alpha=0.8, label="tracker (30 Hz)")
+    ax.plot(t, np.degrees(tr["probes/tracker_knee"]), color="tab:orange", lw=0.7, alpha=0.8, label="tracker (30 Hz)")
     ax.plot(t, np.degrees(tr["true/knee"]), color="tab:red", lw=2.2, alpha=0.6,
             label=f"robot (on the {'fused' if p['fusion'] else 'tracker-only'} reference)")
-    ax.plot(t, np.degrees(tr["controller/knee_reference_kinect"]), "--", color="tab:blue", lw=1.1, label="reference, tracker only")
-    ax.plot(t, np.degrees(tr["controller/knee_reference_fused"]), "--", color="tab:green", lw=1.1, label="reference, fused")
+    ax.plot(t, np.degrees(tr["probes/knee_reference_kinect"]), "--", color="tab:blue", lw=1.1, label="reference, tracker only")
+    ax.plot(t, np.degrees(tr["probes/knee_reference_fused"]), "--", color="tab:green", lw=1.1, label="reference, fused")
     rest, deepest = KNEE_RANGE_DEG
     ax.axhline(rest + p["onset_threshold_pct"] / 100.0 * (deepest - rest), color="0.6", lw=0.8, ls=":")
     for key, color in (("human", "k"), ("robot", "tab:red")):
@@ -339,21 +360,21 @@ def mirror_plot(result: RunResult, p: Mapping[str, Any], m: Mapping[str, float],
     ax.legend(loc="upper right", fontsize=8)
     ax = axes[1]
     ax.plot(t, human[:, 0], color="k", lw=1.6, label="human")
-    ax.plot(t, 180.0 - np.degrees(tr["controller/tracker_ankle"]), color="tab:orange", lw=0.7, alpha=0.8, label="tracker")
+    ax.plot(t, 180.0 - np.degrees(tr["probes/tracker_ankle"]), color="tab:orange", lw=0.7, alpha=0.8, label="tracker")
     ax.plot(t, 180.0 - np.degrees(tr["true/ankle"]), color="tab:red", lw=2.2, alpha=0.6, label="robot")
-    ax.plot(t, 180.0 - np.degrees(tr["controller/ankle_reference"]), "--", color="tab:blue", lw=1.1, label="reference")
+    ax.plot(t, 180.0 - np.degrees(tr["reference/ankle"]), "--", color="tab:blue", lw=1.1, label="reference")
     ax.set_ylabel("ankle ψ [deg]")
     ax.legend(loc="lower right", fontsize=8)
     ax = axes[2]
-    ax.plot(t, tr["controller/vibration_rf_amplitude"], color="tab:purple", lw=1.0, label="amplitude, rectus femoris")
-    ax.plot(t, tr["controller/vibration_am_amplitude"], ":", color="tab:pink", lw=1.0, label="amplitude, adductor magnus")
-    ax.plot(t, np.abs(tr["controller/knee_load"]), color="0.75", lw=0.5, label="|knee load| [N m]")
-    ax.plot(t, np.abs(tr["controller/knee_load_filtered"]), color="0.3", lw=0.9, label="|knee load|, low-passed")
+    ax.plot(t, tr["probes/vibration_rf_amplitude"], color="tab:purple", lw=1.0, label="amplitude, rectus femoris")
+    ax.plot(t, tr["probes/vibration_am_amplitude"], ":", color="tab:pink", lw=1.0, label="amplitude, adductor magnus")
+    ax.plot(t, np.abs(tr["probes/knee_load"]), color="0.75", lw=0.5, label="|knee load| [N m]")
+    ax.plot(t, np.abs(tr["probes/knee_load_filtered"]), color="0.3", lw=0.9, label="|knee load|, low-passed")
     ax.set_ylabel("amplitude [0-1], load [N m]")
     ax.set_xlabel("time [s]")
     ax.legend(loc="upper left", fontsize=8)
     twin = ax.twinx()
-    twin.plot(t, tr["controller/vibration_rf_frequency_hz"], color="tab:brown", lw=1.0, label="frequency, rectus femoris")
+    twin.plot(t, tr["probes/vibration_rf_frequency_hz"], color="tab:brown", lw=1.0, label="frequency, rectus femoris")
     twin.set_ylabel("frequency [Hz]")
     twin.set_ylim(0.0, BAND_HZ[1] * 1.1)
     twin.legend(loc="upper right", fontsize=8)

@@ -6,6 +6,11 @@ then with friction compensation. Metrics: mean absolute tracking error of each j
 after the switch (true joint angles, degrees) and the reduction by friction compensation. The seed
 reports 1.79°/3.91° -> 1.27°/2.84° (ankle/knee) on the hardware. The reduction by friction
 compensation is measured against a second run with the same seed and compensation off.
+
+Controller slot ``joints`` (shipped: controllers/int2bot_tracking.py): reads the encoders' angles and
+velocities and the protocol's inputs ``reference/{ankle,knee}[_velocity|_acceleration]`` (natural
+convention) and ``protocol/friction_compensation_on`` (1 from ``fc_switch_time``), writes
+``ankle_torque`` and ``knee_torque``. The metrics compare ``true/*`` with ``reference/*``.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
-from .control import CONTROL_PARAMS, Int2BotTrackingController
+from .control import CONTROL_PARAMS, INPUTS, SLOT, FrictionSwitch, ReferenceInput, switch_time, tracking_controller
 
 KNEE_RANGE_DEG = (0.0, 110.0)  # φ, seed §V-A
 ANKLE_RANGE_DEG = (125.0, 180.0)  # ψ
@@ -49,9 +54,9 @@ class SquatReference:
 
 
 def tracking_errors(result: RunResult) -> dict[str, np.ndarray]:
-    """True joint angle minus reference per joint [rad], natural convention."""
+    """True joint angle minus the protocol's reference per joint [rad], natural convention."""
     tr = result.trace
-    return {j: tr[f"true/{j}"] - tr[f"controller/{j}_reference"] for j in ("ankle", "knee")}
+    return {j: tr[f"true/{j}"] - tr[f"reference/{j}"] for j in ("ankle", "knee")}
 
 
 def mean_abs_error_deg(t: np.ndarray, error: np.ndarray, start: float, stop: float) -> float:
@@ -71,11 +76,15 @@ class Int2BotSquat(Experiment):
     tunable = {"fc_coulomb_ratio": (0.0, 1.5), "fc_viscous_ratio": (0.0, 1.5),
                "fc_ramp_ankle": (0.01, 5.0), "fc_ramp_knee": (0.001, 0.5)}
     cost_metric = "mean_abs_error_after_deg"
+    slots = (SLOT,)
+    inputs = INPUTS
+    main_signals = ("true/ankle", "reference/ankle", "true/knee", "reference/knee")
+    main_metrics = ("mean_abs_error_ankle_deg_after", "mean_abs_error_knee_deg_after", "mean_abs_error_after_deg")
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
-        reference = SquatReference(p["frequency_hz"])
-        controller = Int2BotTrackingController(reference, p, rig.constants, rig.definition.control_period)
-        return Setup(controller=controller, initial_qpos={"ankle": 0.0, "knee": 0.0})
+        inputs = [ReferenceInput(SquatReference(p["frequency_hz"])), FrictionSwitch(switch_time(p))]
+        return Setup(controllers={SLOT.name: tracking_controller}, inputs=inputs,
+                     initial_qpos={"ankle": 0.0, "knee": 0.0})
 
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
         # The compensation's effect is measured against the same run without it: the seed's
@@ -85,7 +94,7 @@ class Int2BotSquat(Experiment):
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
         result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
-        switch = p["fc_switch_time"] if p["friction_compensation"] else math.inf
+        switch = switch_time(p)
         t = result.trace.t
         end = t[-1] + 1.0
         m: dict[str, Any] = {}
@@ -116,8 +125,8 @@ class Int2BotSquat(Experiment):
 
         tr = result.trace
         seed_angles = {  # the seed's convention, as in its Fig. 5
-            "ankle ψ [deg]": (180.0 - np.degrees(tr["true/ankle"]), 180.0 - np.degrees(tr["controller/ankle_reference"])),
-            "knee φ [deg]": (np.degrees(tr["true/knee"]), np.degrees(tr["controller/knee_reference"])),
+            "ankle ψ [deg]": (180.0 - np.degrees(tr["true/ankle"]), 180.0 - np.degrees(tr["reference/ankle"])),
+            "knee φ [deg]": (np.degrees(tr["true/knee"]), np.degrees(tr["reference/knee"])),
         }
         switch = p["fc_switch_time"] if p["friction_compensation"] else None
         torques = {"ankle torque [N m]": tr["commands/ankle_torque"], "knee torque [N m]": tr["commands/knee_torque"]}
