@@ -93,11 +93,23 @@ def test_impedance_arm_forces_are_lateral_under_a_prescribed_wrist_motion():
     assert rms[1] >= 50.0 * max(rms[0], rms[2])
 
 
+def _measured(rig, d):
+    """What the arm controller's onboard model is fed: waist and arm joint angles and the IMU's
+    orientation (the plant's framequat sensor; here exact, without encoder quantisation)."""
+    from leg_testbench.controllers.coman_walk import ARM_JOINTS, WAIST_JOINTS
+
+    adr, _ = rig.sensor_adr("imu_quat")
+    return ([d.qpos[rig.qpos_adr(j)] for j in WAIST_JOINTS], [d.qpos[rig.qpos_adr(j)] for j in ARM_JOINTS],
+            d.sensordata[adr:adr + 4].copy())
+
+
 def test_arm_kinematics_are_in_the_pelvis_origin_world_axes_frame_of_eq_5():
     """Seed §III-C: x and J of eq. (5) are taken in a frame "with the origin at the pelvis of the robot and
-    oriented as the inertial base". With the floating base rolled 10° and yawed 30°, the position is the
+    oriented as the inertial base". With the floating base rolled 10° and yawed 30° (and the waist joints
+    bent), the arm controller's own model, fed the joint angles and the IMU's orientation, gives the
     wrist's world offset from the pelvis, and J q̇ predicts its change (finite difference) in those axes."""
-    from leg_testbench.experiments.coman.walk import ArmKinematics
+    from leg_testbench.controllers.coman_walk import ArmKinematics
+    from leg_testbench.experiments.coman.rig import onboard_model
 
     rig = Rig(get_rig("coman"), {"mode": "3d", "arm_control": "torque"})
     m, d = rig.model, rig.data
@@ -106,11 +118,14 @@ def test_arm_kinematics_are_in_the_pelvis_origin_world_axes_frame_of_eq_5():
     quat = np.zeros(4)
     mujoco.mju_euler2Quat(quat, np.radians([10.0, 0.0, 30.0]), "xyz")
     d.qpos[adr + 3:adr + 7] = quat
+    for j, v in (("WaistLat", 0.05), ("WaistSag", 0.1), ("WaistYaw", -0.08)):
+        d.qpos[rig.qpos_adr(j)] = v
     qadr, dadr, site = _arm(rig, "L")
     d.qpos[qadr] = np.radians([-30.0, 20.0, -90.0])
-    mujoco.mj_kinematics(m, d)
-    mujoco.mj_comPos(m, d)
-    arms = ArmKinematics(rig)
+    mujoco.mj_forward(m, d)
+    arms = ArmKinematics(onboard_model(rig.params))
+    assert arms.model is not m and arms.data is not d  # its own model, not the plant's
+    arms.update(*_measured(rig, d))
     x, jac = arms.wrist(0)
     waist = rig.body_id("Waist")
     assert x == pytest.approx(d.site_xpos[site] - d.xpos[waist], abs=1e-12)
@@ -124,19 +139,24 @@ def test_arm_kinematics_are_in_the_pelvis_origin_world_axes_frame_of_eq_5():
 def test_arm_gravity_torque_is_mujocos_bias_force_at_rest():
     """The gravity compensation added to eq. (5) holds each arm's own weight: at rest it equals the
     joint-space gravity force MuJoCo's inverse dynamics gives (qfrc_bias with q̇ = 0) on the three
-    controlled arm joints, in any posture."""
-    from leg_testbench.experiments.coman.walk import ArmKinematics
+    controlled arm joints, in any posture, and with the trunk tilted."""
+    from leg_testbench.controllers.coman_walk import ArmKinematics
+    from leg_testbench.experiments.coman.rig import onboard_model
 
     rig = Rig(get_rig("coman"), {"mode": "3d", "arm_control": "torque"})
     m, d = rig.model, rig.data
-    arms = ArmKinematics(rig)
+    arms = ArmKinematics(onboard_model(rig.params))
     rng = np.random.default_rng(5)
-    for _ in range(3):
+    adr = m.jnt_qposadr[rig.joint_id("root")]
+    for k in range(3):
         for side in "LR":
             qadr, _, _ = _arm(rig, side)
             d.qpos[qadr] = rng.uniform(-0.8, 0.8, 3)
+        if k == 2:  # the base pitched 20° and rolled -10°
+            mujoco.mju_euler2Quat(d.qpos[adr + 3:adr + 7], np.radians([-10.0, 20.0, 0.0]), "xyz")
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
+        arms.update(*_measured(rig, d))
         for i, side in enumerate("LR"):
             _, dadr, _ = _arm(rig, side)
             assert arms.gravity_torque(i) == pytest.approx(d.qfrc_bias[dadr], abs=1e-9)

@@ -17,6 +17,7 @@ from leg_testbench.experiments.coman.walk import LEG_LENGTH, SHIPPED_FILE, stage
 from leg_testbench.control import SignalFrame
 from leg_testbench.experiment import prepare
 from leg_testbench.muscles.gh import gh_control_step
+from leg_testbench.slots import slot_io
 
 
 def test_gh_initial_posture_maps_to_the_reference_inner_angles():
@@ -61,17 +62,27 @@ def _prepared(**over):
 
 
 def _frame(pr, qpos: dict, qvel: dict):
+    """The legs slot's controller, reset, and its frame of y (its sensors and the posture inputs) in
+    this state."""
     rig = pr.rig
     rig.reset(qpos)
     for j, v in qvel.items():
         rig.data.qvel[rig.dof_adr(j)] = v
     mujoco.mj_forward(rig.model, rig.data)
+    runner = pr.runner()
     pr.sensors.reset(rig.data)
-    f = SignalFrame(pr.sensors.names)
-    pr.sensors.read(rig.data, f.values)
-    ctl = pr.controller
-    ctl.reset(pr.runner().io)
-    return ctl, f.values
+    f = SignalFrame(runner.frame.names)
+    start = len(pr.sensors.names)
+    pr.sensors.read(rig.data, f.values[:start])
+    for source in pr.setup.inputs:
+        source.read(0.0, rig.data, f.values[start:start + len(source.infos)])
+        start += len(source.infos)
+    legs = pr.slots[0]
+    assert legs.name == "legs"
+    io = slot_io(runner.io, legs)
+    ctl = pr.controllers["legs"]
+    ctl.reset(io)
+    return ctl, f.values[[runner.frame.index[s.name] for s in io.sensors]]
 
 
 def test_trunk_pitch_is_the_imu_waist_pitch_plus_the_waist_joint():
@@ -256,3 +267,49 @@ def test_bump_set_clears_bumps_that_stop_the_shipped_set():
         reached[name] = (m["fell"], m["bump_height_reached_m"])
     assert reached["coman_walk_params.json"][0] and reached["coman_walk_params.json"][1] < 0.012
     assert reached["coman_walk_params_bumps.json"] == (False, pytest.approx(0.012, abs=1e-4))
+
+
+class _ZeroLegs:
+    """A user's legs controller: zero torque references and zero positions, no signals."""
+
+    def __init__(self, ctx):
+        self.period = ctx.period
+        self.names = [a.name for a in ctx.io.actuators]
+
+    def reset(self, io):
+        pass
+
+    def step(self, t, y):
+        return {n: 0.0 for n in self.names}
+
+    def signals(self):
+        return {}
+
+
+def test_a_fall_is_read_from_the_result_and_a_controller_without_muscles_has_no_metabolic_cost():
+    """The metrics take the fall time from the run's result (the FallCheck stops the run at it), not from
+    the setup's objects, so that a baseline run (coman-friction) gets it too; a legs controller without
+    virtual muscles (no metabolic_power_w signal) gets NaN metabolic metrics and its walk_cost by the
+    walking time alone."""
+    from leg_testbench.experiments.coman.walk import fell_at
+
+    pr = prepare(WALK, {}, 0, 1.5, controllers={"legs": _ZeroLegs})
+    result = pr.runner().run(1.5, pr.setup.initial_qpos)
+    assert result.status == "safety_stop" and "fell" in result.message
+    assert fell_at(result) == pr.setup.safety.fell_at is not None
+    m = pr.metrics(result)
+    assert m["fell"] and m["walk_time_s"] == pr.setup.safety.fell_at
+    assert math.isnan(m["metabolic_j_per_m"]) and math.isnan(m["metabolic_cot"])
+    assert m["walk_cost"] == pytest.approx(3.0 - m["walk_time_s"] / 1.5)
+
+
+def test_two_runs_in_one_process_keep_their_own_metrics():
+    """Nothing of a run lives on the experiment object: a second run prepared and run in between does not
+    change the first one's metrics."""
+    first = prepare(WALK, {"settle_s": 0.2}, 0, 1.2)
+    r1 = first.runner().run(1.2, first.setup.initial_qpos)
+    alone = first.metrics(r1)
+    second = prepare(WALK, {"settle_s": 0.2}, 0, 1.5, controllers={"legs": _ZeroLegs})
+    r2 = second.runner().run(1.5, second.setup.initial_qpos)
+    assert second.metrics(r2)["fell"] and not alone["fell"]
+    assert json.dumps(first.metrics(r1), default=str) == json.dumps(alone, default=str)

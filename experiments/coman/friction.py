@@ -19,8 +19,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from leg_testbench.rig import Rig
-from leg_testbench.sim import RunResult
+from leg_testbench.experiment import RunContext
 
 from .walk import ComanWalk
 
@@ -40,15 +39,13 @@ class ComanFriction(ComanWalk):
         return {"joint_friction": 0.0}
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
-        result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
-        # setup() ran for this run, then for the baseline: each metrics call reads its own records
-        records = self._records[-2:] if baseline is not None else self._records[-1:]
-        self._control, self._fall = records[0]
+        rig, baseline = run.rig, run.baseline
         m = super().metrics(run)
         out = {k: m[k] for k in COMPARED}
         out["joint_friction_nm"] = rig.params["joint_friction"]
         if baseline is not None:
-            self._control, self._fall = records[1]
+            # the walk metrics read the result and the trace (a fall from the result's status); of the
+            # setup only the stance threshold, which the frictionless robot shares (same masses)
             b = super().metrics(replace(run, result=baseline, baseline=None))
             out.update({f"{k}_frictionless": b[k] for k in COMPARED})
 
@@ -61,7 +58,6 @@ class ComanFriction(ComanWalk):
         return out
 
     def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
-        result, rig, p = run.result, run.rig, run.params
         return super().plots(run, out_dir)
 
 

@@ -29,7 +29,7 @@ from typing import Any
 
 import mujoco
 
-from leg_testbench.rig import Param, RigDefinition, spec_element
+from leg_testbench.rig import Param, RigDefinition, compile_scene, resolve_params, spec_element
 from leg_testbench.sea import SEAFigures, SeriesElasticActuators, configure
 from leg_testbench.sensing import Encoder, ForceSensor, Noise
 from leg_testbench.treadmill import Treadmill
@@ -210,6 +210,16 @@ def sea_device(rig) -> SeriesElasticActuators:
 
 def treadmill_device(rig) -> Treadmill:
     return next(d for d in rig.devices if isinstance(d, Treadmill))
+
+
+def onboard_model(params: Mapping[str, Any]) -> mujoco.MjModel:
+    """COMAN as a controller's own (onboard) model holds it: compiled afresh from the rig's description
+    with the rig parameters found in ``params`` (a ControllerContext's ``params``; ``scene`` too), a
+    model separate from the plant's. A controller given other figures is a model mismatch, on purpose."""
+    names = {q.name for q in PARAMS}
+    p = resolve_params(PARAMS, {k: v for k, v in params.items() if k in names}, what="coman rig")
+    scene = params.get("scene") or RIG.scene_path
+    return compile_scene(scene, lambda spec: edit_spec(spec, p))[1]
 
 
 RIG = RigDefinition(

@@ -3,9 +3,10 @@ the SEA torque loops (seed §III-A: the controller sends torque references to th
 low-level PI loops, position references to the stiff joints).
 
 Start: the posture (``hip_deg``, ``knee_deg``, ``ankle_deg`` on both legs; foot flat when
-hip + knee + ankle = 0), the soles ``drop_mm`` above the belt, SEA springs relaxed. Sagittal joints:
-τ_ref = kp (q_d − q) − kd q̇ from the link encoders; stiff joints: position reference q_d (0, elbows
-``elbow_deg``). Metrics over t ≥ ``settle_s``: ``grf_mean_n`` (belt force plate Fz), ``weight_n``,
+hip + knee + ankle = 0), the soles ``drop_mm`` above the belt, SEA springs relaxed. One controller
+slot, ``posture`` (controllers/coman_posture.py ``PostureControl``), given the posture q_d as the
+protocol's inputs ``reference/<J>`` [rad]. Sagittal joints: τ_ref = kp (q_d − q) − kd q̇ from the link
+encoders; stiff joints: position reference q_d (0, elbows ``elbow_deg``). Metrics over t ≥ ``settle_s``: ``grf_mean_n`` (belt force plate Fz), ``weight_n``,
 ``grf_error_pct`` (mean GRF vs weight), ``grf_std_n``, ``ft_sum_mean_n`` (the two ankle F/T sensors'
 fz), ``waist_height_m``, ``sea_torque_rms_error_nm`` (torque reference − true spring torque),
 ``fell``. Plot: GRF and SEA torques.
@@ -21,8 +22,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from leg_testbench.controllers.coman_posture import JointPD
-from leg_testbench.control import RigIO
+from leg_testbench.controllers.coman_posture import PostureControl
+from leg_testbench.control import ControllerContext, SignalInfo, Slot
 from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
@@ -49,32 +50,30 @@ def gains(p: Mapping[str, Any]) -> list[float]:
     return [p[f"kp_{part[j[1:]]}"] for j in SEA_JOINTS]
 
 
-class PostureControl:
-    """Rig sensors -> JointPD on the SEA joints (torque references), position references elsewhere."""
+def posture_infos(joints, description: str) -> tuple[SignalInfo, ...]:
+    """The protocol inputs ``reference/<J>`` [rad] of a posture over ``joints``."""
+    return tuple(SignalInfo(f"reference/{j}", "rad", description=description) for j in joints)
 
-    def __init__(self, q_des: Mapping[str, float], kp: float, kd: float, period: float = 1e-3):
-        self.period = period
-        self.q_des = dict(q_des)
-        self.law = JointPD(kp, kd)
-        self._qd_sea = np.array([self.q_des[j] for j in SEA_JOINTS])
-        self._cmd = {f"{j}_torque_ref": 0.0 for j in SEA_JOINTS}
-        self._cmd.update({f"{j}_position": self.q_des[j] for j in STIFF_JOINTS})
-        self._tau = np.zeros(len(SEA_JOINTS))
 
-    def reset(self, io: RigIO) -> None:
-        names = [s.name for s in io.sensors]
-        self._iq = np.array([names.index(j) for j in SEA_JOINTS])
-        self._iv = np.array([names.index(f"{j}_velocity") for j in SEA_JOINTS])
+class PostureInput:
+    """Protocol input: a constant posture, ``reference/<J>`` [rad] for each joint of ``infos``."""
 
-    def step(self, t: float, y) -> Mapping[str, float]:
-        v = y.values
-        self._tau = self.law.torque(self._qd_sea, v[self._iq], v[self._iv])
-        for j, tau in zip(SEA_JOINTS, self._tau.tolist()):
-            self._cmd[f"{j}_torque_ref"] = tau
-        return self._cmd
+    def __init__(self, infos: tuple[SignalInfo, ...], q: Mapping[str, float]):
+        self.infos = tuple(infos)
+        self._values = np.array([q[i.name[len("reference/"):]] for i in self.infos])
 
-    def signals(self) -> Mapping[str, float]:
-        return {}
+    def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None:
+        out[:] = self._values
+
+
+STAND_INPUTS = posture_infos(SEA_JOINTS + STIFF_JOINTS, "the standing posture (hip_deg, knee_deg, ankle_deg, "
+                             "elbow_deg; 0 elsewhere): the PD's set-point on the SEA joints, the stiff joints' "
+                             "position reference")
+
+
+def posture_controller(ctx: ControllerContext) -> PostureControl:
+    """The shipped controller of slot ``posture``: JointPD (kp_hip/knee/ankle, kd) on the SEA joints."""
+    return PostureControl(SEA_JOINTS, gains(ctx.params), ctx.params["kd"], ctx.period)
 
 
 class StandProbe:
@@ -117,6 +116,19 @@ class PlaceFreeBase:
         pass
 
 
+SEA_REFS = tuple(f"{j}_torque_ref" for j in SEA_JOINTS)
+POSTURE_SLOT = ("joint PD on the SEA joints (torque references to their PI loops) and position references on "
+                "the stiff joints, towards the standing posture reference/<J> (controllers/coman_posture.py)")
+
+
+def posture_sensors(rig: Rig | None = None) -> tuple[str, ...]:
+    """What PostureControl reads: SEA link encoders and rates, and the posture of the joints it holds."""
+    actuators = set(rig.actuator_names()) if rig is not None else None
+    held = tuple(j for j in STIFF_JOINTS if actuators is None or f"{j}_position" in actuators)
+    return (SEA_JOINTS + tuple(f"{j}_velocity" for j in SEA_JOINTS)
+            + tuple(f"reference/{j}" for j in SEA_JOINTS + held))
+
+
 class ComanStand(Experiment):
     name = "coman-stand"
     rig = "coman"
@@ -136,6 +148,17 @@ class ComanStand(Experiment):
         Param("settle_s", 1.0, "s", "metrics are taken after this time", 0.0, 100.0),
     )
 
+    inputs = STAND_INPUTS
+    slots = (Slot("posture", POSTURE_SLOT, posture_sensors(), SEA_REFS + tuple(f"{j}_position" for j in STIFF_JOINTS)),)
+    main_signals = ("probes/grf_z", "probes/waist_z", "probes/spring_LKneeSag")
+    main_metrics = ("grf_error_pct", "grf_std_n", "waist_height_m", "sea_torque_rms_error_nm", "fell")
+
+    def slot_table(self, rig: Rig, p: Mapping[str, Any]) -> tuple[Slot, ...]:
+        """The stiff joints' position servos, or a torque-driven arm joint's motor (commanded zero)."""
+        actuators = set(rig.actuator_names())
+        stiff = tuple(f"{j}_position" if f"{j}_position" in actuators else f"{j}_torque" for j in STIFF_JOINTS)
+        return (Slot("posture", POSTURE_SLOT, posture_sensors(rig), SEA_REFS + stiff, rig.definition.control_period),)
+
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         sea_device(rig).seed = seed  # the loop's torque-sensor noise follows the run's seed
         q = posture(p)
@@ -151,7 +174,7 @@ class ComanStand(Experiment):
         def fell(data: mujoco.MjData) -> str | None:
             return "fell (waist below 0.35 m)" if data.xpos[waist, 2] < FALL_HEIGHT and rig.params["mount"] == "free" else None
 
-        return Setup(controller=PostureControl(q, gains(p), p["kd"], rig.definition.control_period),
+        return Setup(controllers={"posture": posture_controller}, inputs=(PostureInput(STAND_INPUTS, q),),
                      devices=devices, initial_qpos=pose, safety=fell, probes=(StandProbe(rig),))
 
     def metrics(self, run: RunContext) -> dict[str, Any]:

@@ -8,12 +8,15 @@ stance, right leg swinging forward), the lowest sole ``drop_mm`` above the belt;
 loads its F/T sensor; that contact starts the reflex chain (controllers/coman_reflex.py). The robot is
 at rest in the world while the belt runs, i.e. it starts at the belt speed over the belt.
 
-Control: the scaled GH controller (14 virtual muscles, 4 substeps per 1 ms tick) gives the six SEA
-torque references; non-sagittal leg joints and the waist track zero, the arms hold a constant posture
-(planar). ``mode=3d`` with ``operator=true``: eq. (5) Cartesian impedance on both arms (torque-driven
-shoulder sagittal, lateral and elbow; shoulder yaw held; x and J in the pelvis-origin, world-axes frame
-of §III-C) and a simulated operator at each wrist, a spring in y only (:class:`Operator`), whose hands
-may also move against the waist's lateral drift (``operator_balance``); the arm-force plot of Fig. 4.
+Control, two slots (controllers/coman_walk.py): ``legs`` (main), the scaled GH controller (14 virtual
+muscles, 4 substeps per 1 ms tick) gives the six SEA torque references; non-sagittal leg joints and the
+waist track zero. ``arms``: the arms hold the protocol's posture (planar). ``mode=3d`` with
+``operator=true``: eq. (5) Cartesian impedance on both arms (torque-driven shoulder sagittal, lateral and
+elbow; shoulder yaw held; x and J in the pelvis-origin, world-axes frame of §III-C, from the controller's
+own kinematic model fed by the encoders and the IMU) and a simulated operator at each wrist, a spring in
+y only (:class:`Operator`), whose hands may also move against the waist's lateral drift
+(``operator_balance``); the arm-force plot of Fig. 4. The protocol's inputs ``reference/<J>`` [rad] give
+both slots the posture the robot is placed in (:data:`INPUTS`). The SEA torque loops are the plant's.
 
 Belt: ``treadmill_speed`` (0.4 m/s, the seed's simulated speed); by default self-paced
 (``belt_pacing`` > 0: v = max(v0 + k x_waist, ``belt_min_speed``), the common self-paced treadmill law with
@@ -33,16 +36,16 @@ knee_stance_min_deg (median over stances of the smallest knee flexion, seed Fig.
 stretched), swing_knee_max_deg, foot_roll_deg (median over stances of the largest foot pitch
 while loaded, toe down: the foot rolls instead of staying flat), waist_height_mean_m, cost_of_transport
 (positive mechanical work of the six SEA motors / (m g distance)), metabolic_j_per_m and metabolic_cot
-(virtual muscles, Umberger 2003, controllers/coman_reflex.py), controller_us_per_step (wall time of
-one control tick of the lower-body controller, sensors in → commands out), walk_cost (the optimiser's
-staged objective, :func:`staged_cost`).
+(virtual muscles, Umberger 2003, controllers/coman_reflex.py, as the legs' controller reports them in its
+signal ``metabolic_power_w``), walk_cost (the optimiser's staged objective, :func:`staged_cost`). The
+controller's time per tick is ``leg-testbench bench --rig coman``'s (a wall-clock figure is no metric:
+two runs of one controller must give the same metrics).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -50,11 +53,12 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from leg_testbench.controllers.arm_impedance import ArmImpedance
-from leg_testbench.controllers.coman_posture import JointPD
-from leg_testbench.controllers.coman_reflex import ComanReflex, coman_scale
+from leg_testbench.controllers.coman_reflex import HUMAN_STANCE_THRESHOLD, ComanReflex, coman_scale
+from leg_testbench.controllers.coman_walk import (ARM_JOINTS, GH_ORDER, ArmKinematics, ComanArms, ComanLegs,
+                                                  arms_actuators, arms_sensors, legs_actuators, legs_sensors,
+                                                  robot_masses)
 from leg_testbench.controllers.reflex_geyer_herr import GHReflexParams
-from leg_testbench.control import RigIO
+from leg_testbench.control import ControllerContext, Slot
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.gait import detect_events
@@ -63,21 +67,21 @@ from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 from leg_testbench.treadmill import Treadmill
 
-from .stand import PlaceFreeBase, standing_height
+from .stand import PlaceFreeBase, PostureInput, posture_infos, standing_height
 from ..gh2010_walker.walker import TUNABLE_GAINS, touchdowns
-from .rig import (ARM_TORQUE_JOINTS, BUMP_HEIGHT, BUMP_HIDDEN_Z, SEA_JOINTS, STAND_HEIGHT, STIFF_JOINTS, sea_device,
-                         treadmill_device)
+from .rig import (BUMP_HEIGHT, BUMP_HIDDEN_Z, SEA_JOINTS, STAND_HEIGHT, STIFF_JOINTS, onboard_model, sea_device,
+                  treadmill_device)
 
 MODELS = MODELS_DIR
 SHIPPED_FILE = MODELS / "coman" / "coman_walk_params.json"
 WALKER_FILE = MODELS / "gh2010_walker" / "gh2010_walker_cmaes.json"
-GH_ORDER = ("LAnkSag", "LKneeSag", "LHipSag", "RAnkSag", "RKneeSag", "RHipSag")  # ComanReflex joint order
 LEG_LENGTH = STAND_HEIGHT  # hip axis (waist origin) to sole, straight leg [m]
 FALL_HEIGHT = 0.6 * LEG_LENGTH  # GH2010's fall criterion (hip below 0.6 leg lengths), scaled
 BELT_HALF_LENGTH = 0.75  # [m] the walking area is x in [-0.8, 0.8]; beyond this the robot left the belt
 # GH2010 initial posture (reference §4.5), COMAN angles [deg]: GH ankle 85 -> -5, knee 175 -> 5, hip 175 -> -5
 INITIAL_DEG = {"LAnkSag": -5.0, "LKneeSag": 5.0, "LHipSag": -5.0, "RAnkSag": 0.0, "RKneeSag": 5.0, "RHipSag": -40.0}
 TARGET_SPEED = 0.5  # [m/s] seed §III-D
+ARM_FORCE = "controller/arms/arm_force_{s}_{a}"  # the arms slot's signal (Fig. 4), when its controller has it
 
 
 def base_gains() -> tuple[dict[str, float], str]:
@@ -263,127 +267,6 @@ class Operator:
             self.force[i] = force[1]
 
 
-class ArmKinematics:
-    """What a robot's arm controller computes by forward kinematics from its encoders and the IMU's
-    orientation: the wrist position and Jacobian in the seed's base frame of eq. (5), "with the origin at
-    the pelvis of the robot and oriented as the inertial base" (§III-C), so k_y acts in world y whatever
-    the trunk's roll or yaw; and the arm's gravity torque. Here from MuJoCo (mj_jacSite; subtree centres
-    of mass and joint axes) on the rig's model, at the controller's tick."""
-
-    def __init__(self, rig: Rig):
-        m = rig.model
-        self.model, self.data = m, rig.data
-        self.sites = [rig.site_id(f"{s}_wrist") for s in "lr"]
-        self.waist = rig.body_id("Waist")
-        self.dofs = [[rig.dof_adr(f"{s}{j}") for j in ("ShSag", "ShLat", "Elbj")] for s in "LR"]
-        self._jp = np.zeros((3, m.nv))
-        joints = [[rig.joint_id(f"{s}{j}") for j in ("ShSag", "ShLat", "Elbj")] for s in "LR"]
-        self.joint_bodies = [[int(m.jnt_bodyid[j]) for j in js] for js in joints]
-        self.joints = joints
-        self.subtree_weight = [np.outer(m.body_subtreemass[b], m.opt.gravity) for b in self.joint_bodies]  # [N]
-
-    def wrist(self, i: int) -> tuple[np.ndarray, np.ndarray]:
-        d = self.data
-        mujoco.mj_jacSite(self.model, d, self._jp, None, self.sites[i])
-        return d.site_xpos[self.sites[i]] - d.xpos[self.waist], self._jp[:, self.dofs[i]]
-
-    def gravity_torque(self, i: int) -> np.ndarray:
-        """Joint torques [N m] that hold arm ``i``'s own weight: for each hinge, the weight of everything it
-        carries (its body's subtree) acting at that subtree's centre of mass, −a · ((c − p) × m g)."""
-        d = self.data
-        tau = np.empty(3)
-        for k, (j, b) in enumerate(zip(self.joints[i], self.joint_bodies[i])):
-            lever = d.subtree_com[b] - d.xanchor[j]
-            tau[k] = -float(np.dot(d.xaxis[j], np.cross(lever, self.subtree_weight[i][k])))
-        return tau
-
-
-class ComanWalkControl:
-    """Composition on COMAN's sensors: PD on the initial posture until the first contact, then the
-    scaled GH reflexes (ComanReflex) on the SEA joints; position references on the stiff joints;
-    in 3d with the operator, eq. (5) arm impedance on the torque-driven arm joints."""
-
-    def __init__(self, law: ComanReflex, q0: Mapping[str, float], period: float, arms: ArmKinematics | None = None,
-                 arm_gravity: bool = True):
-        self.period, self.law = period, law
-        self.arm_gravity = arm_gravity
-        self.q0 = dict(q0)
-        self.pd = JointPD(200.0, 3.0)
-        self._qd = np.array([self.q0[j] for j in GH_ORDER])
-        self.arms = arms
-        self.impedance = ArmImpedance()
-        self._cmd = {f"{j}_torque_ref": 0.0 for j in SEA_JOINTS}
-        self._cmd.update({f"{j}_position": self.q0.get(j, 0.0) for j in STIFF_JOINTS})
-        self.arm_force = np.zeros((2, 3))
-        self.active = False
-        self.ticks, self.busy = 0, 0.0
-
-    def reset(self, io: RigIO) -> None:
-        names = [s.name for s in io.sensors]
-        ix = names.index
-        self._iq = np.array([ix(j) for j in GH_ORDER])
-        self._iv = np.array([ix(f"{j}_velocity") for j in GH_ORDER])
-        self.layout = np.array([*self._iq, ix("LKneeSag_velocity"), ix("RKneeSag_velocity"), ix("l_ft_fz"),
-                                ix("r_ft_fz"), ix("imu_quat_w"), ix("imu_gyro_x"), ix("WaistSag"),
-                                ix("WaistSag_velocity"), *self._iv], dtype=np.int64)
-        self._ifz = (ix("l_ft_fz"), ix("r_ft_fz"))
-        actuators = {a.name for a in io.actuators}
-        self._cmd = {k: v for k, v in self._cmd.items() if k in actuators}
-        self._cmd.update({f"{j}_torque": 0.0 for j in ARM_TORQUE_JOINTS if f"{j}_torque" in actuators})
-        if self.arms is not None:
-            self._arm_v = [[ix(f"{s}{j}_velocity") for j in ("ShSag", "ShLat", "Elbj")] for s in "LR"]
-            self._x_des = None
-            for j in ARM_TORQUE_JOINTS:
-                self._cmd[f"{j}_torque"] = 0.0
-        self.active = False
-        self.ticks, self.busy = 0, 0.0
-
-    def step(self, t: float, y) -> Mapping[str, float]:
-        t0 = time.perf_counter()
-        v = y.values
-        if not self.active and max(v[self._ifz[0]], v[self._ifz[1]]) > self.law.stance_threshold:
-            self.law.reset(v[self._iq])
-            self.active, self._first = True, True
-        if self.active:
-            tau = self.law.step(self.layout, v)
-            if self._first:  # the first call loads the numba kernels: not a control iteration's cost
-                self._first, t0 = False, time.perf_counter()
-        else:
-            tau = self.pd.torque(self._qd, v[self._iq], v[self._iv])
-        cmd = self._cmd
-        for j, x in zip(GH_ORDER, tau.tolist()):
-            cmd[f"{j}_torque_ref"] = x
-        self.busy += time.perf_counter() - t0
-        self.ticks += 1
-        if self.arms is not None:
-            self._arm_step(v)
-        return cmd
-
-    def _arm_step(self, v) -> None:
-        if self._x_des is None:
-            self._x_des = [self.arms.wrist(i)[0] for i in range(2)]
-        for i, s in enumerate("LR"):
-            x, jac = self.arms.wrist(i)
-            qd = v[self._arm_v[i]]
-            tau = self.impedance.torque(jac, x, self._x_des[i], qd)
-            self.arm_force[i] = self.impedance.wrist_force(jac, x, self._x_des[i], qd)  # Fig. 4
-            if self.arm_gravity:
-                tau = tau + self.arms.gravity_torque(i)
-            for j, val in zip(("ShSag", "ShLat", "Elbj"), tau.tolist()):
-                self._cmd[f"{s}{j}_torque"] = val
-
-    def signals(self) -> Mapping[str, float]:
-        sig, stim = self.law.law.reflex.signals, self.law.law.reflex.stim
-        out = {"reflex_on": float(self.active), "stance_l": sig[0], "stance_r": sig[1],
-               "metabolic_power_w": self.law.metabolic_power if self.active else 0.0,
-               "stim_l_TA": stim[1], "stim_r_TA": stim[8]}
-        if self.arms is not None:
-            for i, s in enumerate("lr"):
-                for k, ax in enumerate("xyz"):
-                    out[f"arm_force_{s}_{ax}"] = self.arm_force[i, k]
-        return out
-
-
 class WalkProbe:
     """Ground truth for the metrics: waist pose, belt speed and travel, SEA motor power, rope tension,
     foot pitch (toe down > 0), each sole's forward speed over the belt surface (foot slip when flat)."""
@@ -460,12 +343,70 @@ class FallCheck:
         return reason
 
 
+def fell_at(result: RunResult) -> float | None:
+    """The time [s] a :class:`FallCheck` stopped this run (its reasons start with ``fell:``), or None. The
+    run stops at that check, so this is :attr:`FallCheck.fell_at`; read from the result, it holds for a
+    baseline run too, whose setup metrics() does not get."""
+    if result.status == "safety_stop" and ": fell: " in result.message:
+        return float(result.sim_time)
+    return None
+
+
 def initial_posture(p: Mapping[str, Any]) -> dict[str, float]:
     q = {j: 0.0 for j in SEA_JOINTS + STIFF_JOINTS}
     q.update({j: math.radians(v) for j, v in INITIAL_DEG.items()})
     for s in "RL":
         q[f"{s}Elbj"] = math.radians(p["elbow_deg"])
     return q
+
+
+def stance_threshold(rig: Rig) -> float:
+    """The reflex controller's contact threshold, GH2010's 10 N dynamically scaled to COMAN's mass
+    (controllers/coman_reflex.py): the protocol's bumps and the metrics detect lift-offs and touch-downs
+    with it."""
+    return HUMAN_STANCE_THRESHOLD * coman_scale(LEG_LENGTH, float(rig.model.body_subtreemass[rig.body_id("Waist")])).mass
+
+
+# The protocol's inputs: the posture the robot is placed in (and hung from the rope), which the controllers
+# hold until the first contact (legs) or all along (arms)
+INPUTS = (posture_infos(GH_ORDER, "start posture (GH2010 reference §4.5 mapped to COMAN): the legs' joint PD "
+                        "holds it until a foot first loads its F/T sensor")
+          + posture_infos(ARM_JOINTS, "arm posture (elbows at elbow_deg, 0 elsewhere): held by the arms' "
+                          "position servos (with the operator: ShYaw only)"))
+
+
+def legs_controller(ctx: ControllerContext) -> ComanLegs:
+    """The shipped controller of slot ``legs``: the scaled GH reflexes with the experiment's gains (the
+    dynamic scaling's masses from the controller's own model of the robot, ``onboard_model``)."""
+    p = ctx.params
+    mass, upper = robot_masses(onboard_model(p))
+    law = ComanReflex(reflex_params(p), coman_scale(LEG_LENGTH, mass), upper, period=ctx.period,
+                      substeps=p["substeps"], ta_extra=p["ta_extra"], k_ta=p["k_ta"], phi_ta_th=p["phi_ta_th"],
+                      soft_limits=p["soft_limits"])
+    return ComanLegs(law, ctx.period)
+
+
+def arms_controller(ctx: ControllerContext) -> ComanArms:
+    """The shipped controller of slot ``arms``: the arm posture; with the operator (mode=3d), eq. (5)
+    impedance on the controller's own kinematic model (``onboard_model``)."""
+    p = ctx.params
+    kinematics = ArmKinematics(onboard_model(p)) if operator_mode(p) else None
+    return ComanArms(ctx.period, kinematics, p["arm_gravity_compensation"])
+
+
+def operator_mode(p: Mapping[str, Any]) -> bool:
+    """The operator holds the wrists and the arms run eq. (5) (``operator`` in mode=3d)."""
+    return bool(p["operator"]) and p["mode"] == "3d"
+
+
+LEGS_SLOT = ("the lower body: PD on the start posture until the first F/T contact, then the scaled Geyer-Herr "
+             "reflexes (14 virtual muscles) on the six SEA joints (torque references to their PI loops); waist "
+             "and non-sagittal leg joints held at 0. Optional signal metabolic_power_w [W] (the virtual "
+             "muscles' metabolic rate) feeds the metabolic metrics and walk_cost")
+ARMS_SLOT = ("the arm joints: the protocol's arm posture; with the operator (mode=3d, arm_control=torque), eq. (5) "
+             "Cartesian impedance on ShSag, ShLat, Elbj from an onboard kinematic model fed by the encoders and "
+             "the IMU. Optional signals arm_force_<l|r>_<x|y|z> [N] (the eq. (5) wrist force) feed the Fig. 4 "
+             "metrics and plot")
 
 
 class ComanWalk(Experiment):
@@ -518,6 +459,19 @@ class ComanWalk(Experiment):
     tunable = TUNABLE_GAINS
     cost_metric = "walk_cost"
     scored_statuses = ("safety_stop",)  # a fall stops the run and is scored by its walking time
+    slots = (Slot("legs", LEGS_SLOT, legs_sensors(), legs_actuators()),
+             Slot("arms", ARMS_SLOT, arms_sensors(False, False), arms_actuators(False)))
+    inputs = INPUTS
+    main_signals = ("true/LKneeSag", "true/LHipSag", "sensors/l_ft_fz", "probes/waist_x", "probes/belt_speed")
+    main_metrics = ("walk_time_s", "steps", "distance_m", "mean_speed_m_s", "stride_time_s", "walk_cost")
+
+    def slot_table(self, rig: Rig, p: Mapping[str, Any]) -> tuple[Slot, ...]:
+        """The arms slot follows the rig's arm drives (position servos or torque motors) and the operator."""
+        period = rig.definition.control_period
+        torque_arms = rig.params["arm_control"] == "torque"
+        impedance = operator_mode({**rig.params, **p})
+        return (Slot("legs", LEGS_SLOT, legs_sensors(), legs_actuators(), period),
+                Slot("arms", ARMS_SLOT, arms_sensors(torque_arms, impedance), arms_actuators(torque_arms), period))
 
     def campaign_overrides(self, generation: int, generations: int, fixed: Mapping[str, Any]) -> dict[str, Any]:
         """Seed §III-D: bump height rising linearly from 0 to bump_final_m over the campaign; and a new
@@ -540,7 +494,6 @@ class ComanWalk(Experiment):
         operator = p["operator"] and three_d
         if operator and rig.params["arm_control"] != "torque":
             raise BadInput("operator=true needs torque-driven arms: add --set arm_control=torque")
-        m = rig.model
         q = initial_posture(p)
         z = standing_height(rig, q, p["drop_mm"] * 1e-3)
         pose, devices = dict(q), []
@@ -548,11 +501,7 @@ class ComanWalk(Experiment):
             devices.append(PlaceFreeBase(z))
         else:
             pose["root_z"] = z
-        legs = sum(m.body_subtreemass[rig.body_id(b)] for b in ("RHipMot", "LHipMot"))
-        upper = float(m.body_subtreemass[rig.body_id("Waist")] - legs) * 9.81
-        law = ComanReflex(reflex_params(p), coman_scale(LEG_LENGTH, float(m.body_subtreemass[rig.body_id("Waist")])),
-                          upper, period=rig.definition.control_period, substeps=p["substeps"], ta_extra=p["ta_extra"],
-                          k_ta=p["k_ta"], phi_ta_th=p["phi_ta_th"], soft_limits=p["soft_limits"])
+        threshold = stance_threshold(rig)
         rope = SuspensionRope(rig, p["lower_speed"])
         devices.append(rope)
         if p["belt_pacing"] > 0:
@@ -560,29 +509,26 @@ class ComanWalk(Experiment):
         if p["bump_height_m"] > 0:
             if not rig.params["bumps"]:
                 raise ValueError("bump_height_m > 0 needs the rig's bumps=true")
-            devices.append(BumpPlacer(rig, p["bump_height_m"], law.stance_threshold, p["bump_ramp_s"]))
+            devices.append(BumpPlacer(rig, p["bump_height_m"], threshold, p["bump_ramp_s"]))
         op = (Operator(rig, p["operator_stiffness"], p["operator_damping"], p["operator_balance"],
                        p["operator_balance_rate"], p["operator_follow_stiffness"], p["operator_follow_damping"])
               if operator else None)
         if op is not None:
             devices.append(op)
-        control = ComanWalkControl(law, q, rig.definition.control_period, ArmKinematics(rig) if operator else None,
-                                   p["arm_gravity_compensation"])
-        fall = FallCheck(rig)
-        self._control, self._fall = control, fall  # metrics() of the same run reads them
-        self._records = [*getattr(self, "_records", [])[-1:], (control, fall)]
-        return Setup(controller=control, devices=tuple(devices), initial_qpos=pose, safety=fall,
-                     probes=(WalkProbe(rig, rope, op),))
+        return Setup(controllers={"legs": legs_controller, "arms": arms_controller},
+                     inputs=(PostureInput(INPUTS, q),), devices=tuple(devices), initial_qpos=pose,
+                     safety=FallCheck(rig), probes=(WalkProbe(rig, rope, op),),
+                     state={"stance_threshold": threshold})
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
         result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
         tr, t = result.trace, result.trace.t
-        fall, control = self._fall, self._control
+        fall_time = fell_at(result)
         end = float(t[-1]) if t.size else 0.0
-        fell = result.status != "ok" or fall.fell_at is not None
-        walk = float(fall.fell_at) if fall.fell_at is not None else end
+        fell = result.status != "ok" or fall_time is not None
+        walk = fall_time if fall_time is not None else end
         full = (not fell) and end >= p["duration_s"] - 2e-3
-        thr = control.law.stance_threshold
+        thr = run.setup.state["stance_threshold"]
         fz = {s: tr[f"sensors/{s}_ft_fz"] for s in "lr"}
         td = {s: touchdowns(t, fz[s], thr) for s in "lr"}
         w = (t >= p["settle_s"]) & (t <= walk)
@@ -620,16 +566,18 @@ class ComanWalk(Experiment):
         dist_w = float(x_belt[w][-1] - x_belt[w][0]) if enough else math.nan
         dt = rig.definition.control_period
         work = float(np.sum(tr["probes/motor_power_pos"][w]) * dt)
-        e_met = float(np.sum(tr["controller/metabolic_power_w"][w]) * dt)
         ok = dist_w > 0.05 if math.isfinite(dist_w) else False
+        # the virtual muscles' energy, as the legs' controller reports it (signal metabolic_power_w): a
+        # controller without virtual muscles reports none, and its walk_cost counts 1e3 J/m
+        met = "controller/metabolic_power_w" in tr and ok
+        e_met = float(np.sum(tr["controller/metabolic_power_w"][w]) * dt) if met else math.nan
         m["cost_of_transport"] = work / (mass * 9.81 * dist_w) if ok else math.nan
-        m["metabolic_j_per_m"] = e_met / dist_w if ok else math.nan
-        m["metabolic_cot"] = e_met / (mass * 9.81 * dist_w) if ok else math.nan
-        m["controller_us_per_step"] = 1e6 * control.busy / max(control.ticks, 1)
+        m["metabolic_j_per_m"] = e_met / dist_w if met else math.nan
+        m["metabolic_cot"] = e_met / (mass * 9.81 * dist_w) if met else math.nan
         m["walk_cost"] = staged_cost(walk, p["duration_s"], full, m["mean_speed_m_s"] if full else 0.0,
-                                     m["metabolic_j_per_m"] if ok else 1e3)
-        if p["operator"] and "controller/arm_force_l_x" in tr:
-            f = np.abs(np.column_stack([tr[f"controller/arm_force_l_{a}"] for a in "xyz"]))[t >= p["settle_s"]]
+                                     m["metabolic_j_per_m"] if met else 1e3)
+        if p["operator"] and ARM_FORCE.format(s="l", a="x") in tr:  # the arms' controller's eq. (5) force
+            f = np.abs(np.column_stack([tr[ARM_FORCE.format(s="l", a=a)] for a in "xyz"]))[t >= p["settle_s"]]
             if len(f):
                 rms = np.sqrt(np.mean(f ** 2, axis=0))
                 m["arm_force_rms_l_n"] = {a: float(v) for a, v in zip("xyz", rms)}
@@ -641,7 +589,7 @@ class ComanWalk(Experiment):
         from leg_testbench.plots import _figure
 
         tr, t = result.trace, result.trace.t
-        thr = self._control.law.stance_threshold
+        thr = run.setup.state["stance_threshold"]
         tdl = touchdowns(t, tr["sensors/l_ft_fz"], thr)
         tdr = touchdowns(t, tr["sensors/r_ft_fz"], thr)
         start = tdl[tdl >= p["settle_s"]] if len(tdl[tdl >= p["settle_s"]]) >= 3 else tdl
@@ -684,10 +632,10 @@ class ComanWalk(Experiment):
 
         one_axis("foot_forces.png", "vertical foot forces (Fig. 8)", "vertical force [N]", t[w],
                  [(tr[f"sensors/{s}_ft_fz"][w], c, f"{s} foot F/T fz") for s, c in (("l", "tab:blue"), ("r", "tab:red"))])
-        if "controller/arm_force_l_x" in tr:
+        if ARM_FORCE.format(s="l", a="x") in tr:
             ww = t >= p["settle_s"]
             one_axis("arm_forces.png", "left arm impedance forces (Fig. 4)", "left arm force [N]", t[ww],
-                     [(tr[f"controller/arm_force_l_{a}"][ww], c, a.upper())
+                     [(tr[ARM_FORCE.format(s="l", a=a)][ww], c, a.upper())
                       for a, c in (("x", "tab:green"), ("y", "tab:blue"), ("z", "tab:red"))])
         return paths
 
