@@ -81,3 +81,7 @@ class IndegoPhasePD:
 
     def signals(self) -> Mapping[str, float]:
         return {"phase": float(self.phase)}
+
+
+# what IndegoPhasePD reads (the entries of y), in the order of the rig's sensors
+SENSORS = ("hip_angle", "hip_velocity", "knee_angle", "knee_velocity", "fsr_heel", "fsr_toe", "contra_load")

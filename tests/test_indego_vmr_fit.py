@@ -139,3 +139,24 @@ def test_command_line_reports_a_missing_column_with_exit_code_2(tmp_path, capsys
                "--no-mcap", "--quiet"])
     assert rc == 2
     assert fit.MOMENT_COLUMN in capsys.readouterr().err
+
+
+def test_two_runs_in_one_process_keep_their_own_fit():
+    # The fit lives in each run's Setup.state: preparing a second run (another seed, another synthetic
+    # trial) does not change what the first run's metrics report.
+    from leg_testbench.experiment import prepare
+    from leg_testbench.registry import get_experiment
+
+    exp = get_experiment("indego-vmr-fit")
+    over = {"source": "synthetic", "generations": 0, "trial_duration_s": 4.0, "step_ms": 1.0}
+    first = prepare(exp, over, 0, 0.05)
+    r1 = first.runner().run(0.05, first.setup.initial_qpos)
+    alone = first.metrics(r1)
+    second = prepare(exp, over, 1, 0.05)
+    r2 = second.runner().run(0.05, second.setup.initial_qpos)
+    assert first.metrics(r1) == alone
+    assert second.metrics(r2)["truth_G_SOL"] != alone["truth_G_SOL"]
+    # the replay: the walker's left leg servoed onto the trial's angles (protocol inputs), the trial beside it
+    tr = r1.trace
+    assert {"reference/l_hip", "reference/l_knee", "reference/l_ankle", "probes/ankle_torque_measured"} <= set(tr.names)
+    assert first.slots[0].name == "leg" and first.slots[0].actuators == ("l_hip", "l_knee", "l_ankle")

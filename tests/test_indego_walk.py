@@ -128,3 +128,46 @@ def test_belt_pulse_response_is_causal_and_absent_without_the_pulse():
     accel = np.diff(on["probes/belt_speed"]) / np.diff(on.t)
     assert np.max(np.abs(accel[after[1:]])) < 15.0
     assert np.max(np.abs(on["probes/exo_hip_torque"][after] - off["probes/exo_hip_torque"][after])) > 1.0
+
+
+def test_the_motors_off_reference_run_is_motors_off_whatever_fills_the_exo_slot():
+    """The human reference (the baseline run) switches the rig's exo_motors off: a user's controller in the
+    exo slot, which the baseline runs too, commands torque but the motors deliver none."""
+
+    class Push:
+        def __init__(self, ctx):
+            self.period = ctx.period
+
+        def reset(self, io):
+            pass
+
+        def step(self, t, y):
+            return {"exo_hip": 10.0, "exo_knee": -10.0}
+
+        def signals(self):
+            return {}
+
+    experiment = get_experiment("indego-walk")
+    assert experiment.baseline({"controller": "vmr"}) == {"controller": "passive", "exo_motors": "off"}
+    for motors, delivered in (("off", 0.0), ("on", 10.0)):
+        prepared = prepare(experiment, {"controller": "passive", "exo_motors": motors}, 0, 0.05,
+                           controllers={"exo": Push})
+        result = prepared.runner().run(0.05, prepared.setup.initial_qpos)
+        assert result.status == "ok"
+        tr = result.trace
+        assert np.all(tr["commands/exo_hip"] == 10.0)
+        assert np.all(tr["probes/exo_hip_torque"] == delivered)
+        assert np.all(tr["probes/exo_knee_torque"] == -delivered)
+
+
+def test_the_exo_slot_reads_what_the_chosen_shipped_controller_reads():
+    from leg_testbench.controllers import indego_exo, indego_phase_pd
+
+    experiment = get_experiment("indego-walk")
+    for choice, sensors in (("vmr", indego_exo.VMR_SENSORS), ("phase_pd", indego_phase_pd.SENSORS), ("passive", ())):
+        prepared = prepare(experiment, {"controller": choice}, 0, 0.01)
+        (slot,) = prepared.slots
+        assert slot.name == "exo" and slot.sensors == sensors and slot.actuators == ("exo_hip", "exo_knee")
+        shipped = {"vmr": indego_exo.IndegoVMRKneeHip, "phase_pd": indego_phase_pd.IndegoPhasePD,
+                   "passive": indego_exo.PassiveExo}[choice]
+        assert type(prepared.controllers["exo"]) is shipped

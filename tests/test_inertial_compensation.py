@@ -103,3 +103,58 @@ def test_simulated_treadmill_experiment_recovers_the_roller_inertia(tmp_path):
     assert m["r2_pct"] > 90.0 and m["rms_after_nm"] < 0.3 * m["rms_before_nm"]
     assert m["belt_speed_sd_mps"] == pytest.approx(0.5, rel=0.15)
     assert (tmp_path / "pitch_moment_compensation.png").is_file()
+
+
+def test_belt_slot_commands_the_drive_and_the_shipped_setpoint_is_the_profile():
+    """treadmill-compensation's main slot `belt` writes the drive's speed set-point. The shipped controller
+    sends the profile one period ahead, and the drive's ramp gives the belt motor the profile itself,
+    linear between the generator's samples (to rounding); a controller that commands 0 stops the belt
+    within the drive's 10 ms interpolation interval."""
+    import mujoco
+
+    from leg_testbench.experiment import prepare
+    from leg_testbench.registry import get_experiment
+    from leg_testbench.sim import Runner
+
+    class MotorCommand:
+        names = ("motor_speed",)
+
+        def __init__(self, model):
+            self.act = model.actuator("belt").id
+
+        def read(self, t, data, out):
+            out[0] = -data.ctrl[self.act]  # the speed the drive asks of the belt motor now
+
+    class Stop:
+        def __init__(self, ctx):
+            self.period = ctx.period
+
+        def reset(self, io):
+            pass
+
+        def step(self, t, y):
+            return {"belt_speed": 0.0}
+
+        def signals(self):
+            return {}
+
+    exp = get_experiment("treadmill-compensation")
+    traces = {}
+    for name, controllers in (("default", None), ("stop", {"belt": Stop})):
+        prepared = prepare(exp, {"mode": "sim"}, 0, 1.0, controllers=controllers)
+        assert [s.name for s in prepared.slots] == ["belt"]
+        runner = Runner(prepared.rig, prepared.controller, sensors=prepared.sensors,
+                        devices=prepared.rig.devices + tuple(prepared.setup.devices),
+                        probes=tuple(prepared.setup.probes) + (MotorCommand(prepared.rig.model),),
+                        inputs=prepared.setup.inputs)
+        result = runner.run(1.0)
+        assert result.status == "ok"
+        traces[name] = result.trace
+    tr = traces["default"]
+    profile = prepared.setup.inputs[0].profile
+    np.testing.assert_allclose(tr["probes/motor_speed"], profile.sample(tr.t), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tr["commands/belt_speed"], profile.sample(tr.t + 0.01), rtol=0, atol=1e-12)
+    assert np.std(tr["probes/belt_speed"]) > 0.01
+    stop = traces["stop"]
+    assert stop["probes/motor_speed"][0] == pytest.approx(profile(0.0)) and np.all(stop["probes/motor_speed"][1:] == 0.0)
+    assert np.max(np.abs(stop["probes/belt_speed"][stop.t > 0.1])) < 1e-3

@@ -45,17 +45,14 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
-from leg_testbench.control import RigIO
+from leg_testbench.control import SignalInfo, Slot
+from leg_testbench.controllers.indego_virtual_ankle import ACTUATORS, KNEE_NEUTRAL, SENSORS, IndegoVirtualAnkle
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, RunContext, Setup
-from leg_testbench.muscles import VMRMuscles, vmr_leg_muscles
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 
 from .rig import Dynamometer
-
-KNEE_NEUTRAL = math.radians(45.0)  # exo knee flexion that is the virtual ankle's 0° (estimate)
-VMR_HIP, VMR_KNEE = 0.0, math.radians(45.0)  # the virtual leg's hip and knee (seed §5.1)
 MOVE_SPEED = math.radians(60.0)  # rad/s between hold angles
 TESTS = ("activation", "max_df", "max_pf", "sine", "sawtooth", "isokinetic")
 DF_LIMIT, PF_LIMIT = math.radians(10.0), math.radians(-30.0)  # 10° DF, 30° PF (seed §5.1)
@@ -163,42 +160,18 @@ class Timeline:
         return KNEE_NEUTRAL + self.angle(t)
 
 
-class IndegoVirtualAnkle:
-    """The Indego knee motor running the ankle virtual muscles (no reflexes, seed §5.1): exo knee encoder
-    -> virtual ankle angle -> VMR muscles (SOL, TA, GAS) with the protocol's excitations -> knee torque."""
+class Excitation:
+    """Protocol input: the PF (SOL, GAS) and DF (TA) excitations the timeline asks for at t, as
+    ``reference/u_pf`` and ``reference/u_df`` (0–1)."""
 
-    def __init__(self, excitation: Callable[[float], tuple[float, float]], period: float = 1e-3, substeps: int = 5,
-                 torque_scale: float = 1.0, motor_on: bool = True):
-        self.period, self.substeps = period, int(substeps)
-        self.excitation, self.scale, self.motor_on = excitation, float(torque_scale), bool(motor_on)
-        self.params = vmr_leg_muscles(("SOL", "TA", "GAS"))
-        self.muscles = VMRMuscles(self.params)
-        self.u = np.zeros(3)
-        self.q = np.array([VMR_HIP, VMR_KNEE, 0.0])
-        self._sig = {"torque_command": 0.0, "virtual_ankle": 0.0, "u_pf": 0.0, "u_df": 0.0,
-                     "force_SOL": 0.0, "force_TA": 0.0, "force_GAS": 0.0}
-        self._cmd = {"exo_hip": 0.0, "exo_knee": 0.0}
-        self._started = False
+    infos = (SignalInfo("reference/u_pf", "", 0.0, 1.0, "plantarflexor (SOL, GAS) excitation of the protocol"),
+             SignalInfo("reference/u_df", "", 0.0, 1.0, "dorsiflexor (TA) excitation of the protocol"))
 
-    def reset(self, io: RigIO) -> None:
-        self._started = False
+    def __init__(self, tl: "Timeline"):
+        self.tl = tl
 
-    def step(self, t: float, y) -> Mapping[str, float]:
-        self.q[2] = y["knee_angle"] - KNEE_NEUTRAL
-        u_pf, u_df = self.excitation(t)
-        self.u[0], self.u[1], self.u[2] = u_pf, u_df, u_pf  # SOL, TA, GAS
-        if not self._started:
-            self.muscles.reset(self.q, activation=0.0)
-            self._started = True
-        tau = float(self.muscles.step(self.q, self.u, self.period, self.substeps)[2]) * self.scale
-        self._cmd["exo_knee"] = tau if self.motor_on else 0.0
-        s = self._sig
-        s["torque_command"], s["virtual_ankle"], s["u_pf"], s["u_df"] = tau, self.q[2], u_pf, u_df
-        s["force_SOL"], s["force_TA"], s["force_GAS"] = (float(f) for f in self.muscles.force)
-        return self._cmd
-
-    def signals(self) -> Mapping[str, float]:
-        return self._sig
+    def read(self, t: float, data, out: np.ndarray) -> None:
+        out[0], out[1] = self.tl.excitation(t)
 
 
 def _tests(p: Mapping[str, Any]) -> tuple[str, ...]:
@@ -244,18 +217,26 @@ class IndegoBiodex(Experiment):
         Param("motor_on", True, "", "the knee motor runs the muscles (off: the gravity-correction trial)"),
     )
 
+    slots = (Slot("exo", "the Indego's knee (and hip) motor torque, from the knee encoder and the protocol's "
+                  "PF/DF excitations", sensors=SENSORS, actuators=ACTUATORS),)
+    inputs = Excitation.infos
+
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         if rig.params["station"] != "biodex":
             raise BadInput("indego-biodex needs the rig's station=biodex")
         tl = timeline(p)
-        ctrl = IndegoVirtualAnkle(tl.excitation, rig.definition.control_period, p["substeps"], p["torque_scale"],
-                                  p["motor_on"])
+
+        def virtual_ankle(ctx) -> IndegoVirtualAnkle:
+            q = ctx.params
+            return IndegoVirtualAnkle(ctx.period, q["substeps"], q["torque_scale"], q["motor_on"])
+
         k0 = tl.knee_angle(0.0)
-        return Setup(controller=ctrl, devices=(Dynamometer(tl.knee_angle),),
+        return Setup(controllers={"exo": virtual_ankle}, inputs=[Excitation(tl)], devices=(Dynamometer(tl.knee_angle),),
                      initial_qpos={"knee": k0, "exo_knee": k0, "dyno": k0})
 
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
-        return {"motor_on": False} if p["motor_on"] else None
+        # the gravity-correction trial: the motors off, whatever controller fills the exo slot
+        return {"motor_on": False, "exo_motors": "off"} if p["motor_on"] else None
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
         result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
@@ -280,7 +261,7 @@ def measured_torque(result: RunResult, baseline: RunResult | None) -> np.ndarray
 def biodex_metrics(result: RunResult, baseline: RunResult | None, tl: Timeline) -> dict[str, Any]:
     tr = result.trace
     t = tr.t
-    cmd = tr["controller/torque_command"]
+    cmd = tr["commands/exo_knee"]
     delivered = np.clip(cmd, -40.0, 40.0)
     meas = measured_torque(result, baseline)
     ok = np.isfinite(meas) & (t >= SETTLE_S)
@@ -314,7 +295,7 @@ def biodex_plots(result: RunResult, tl: Timeline, out_dir: Path) -> list[Path]:
 
     tr = result.trace
     t = tr.t
-    cmd = tr["controller/torque_command"]
+    cmd = tr["commands/exo_knee"]
     paths = []
     for fig_no, prefix, title in ((1, "activation_", "Isometric (Fig. 5.1): PF then DF activated at each angle"),
                                   (2, "sawtooth_", "Isokinetic (Fig. 5.2): 10° DF – 30° PF at 1 Hz")):
@@ -332,11 +313,11 @@ def biodex_plots(result: RunResult, tl: Timeline, out_dir: Path) -> list[Path]:
         ax[0, 0].set_ylim(lo - pad, hi + pad)
         ax[0, 0].set_ylabel("ankle torque [N m]\n(+ dorsiflexion)")
         ax[0, 0].legend(fontsize=8)
-        ax[1, 0].plot(t[w], tr["controller/u_pf"][w], label="PF (SOL, GAS)")
-        ax[1, 0].plot(t[w], tr["controller/u_df"][w], label="DF (TA)")
+        ax[1, 0].plot(t[w], tr["reference/u_pf"][w], label="PF (SOL, GAS)")
+        ax[1, 0].plot(t[w], tr["reference/u_df"][w], label="DF (TA)")
         ax[1, 0].set_ylabel("excitation")
         ax[1, 0].legend(fontsize=8)
-        ax[2, 0].plot(t[w], np.degrees(tr["controller/virtual_ankle"][w]))
+        ax[2, 0].plot(t[w], np.degrees(tr["sensors/knee_angle"][w] - KNEE_NEUTRAL))  # the virtual ankle
         ax[2, 0].set_ylabel("ankle angle [deg]\n(+ DF)")
         ax[2, 0].set_xlabel("time [s]")
         fig.suptitle(title)

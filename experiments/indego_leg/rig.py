@@ -28,7 +28,9 @@ Sensors the controller sees: exo encoders ``hip_angle``, ``knee_angle``, ``ankle
 ``_velocity``), FSRs ``fsr_heel``, ``fsr_toe`` [N]; treadmill: ``trunk_pitch`` (+ velocity; the
 Indego's trunk sensor, pelvis tilt, the hip's flexion sense) and ``contra_load`` [N] (the other
 leg's foot load); biodex: ``dyno_angle``, ``dyno_torque``. Actuators: ``exo_hip``, ``exo_knee``
-[N m], 40 N m (devices.md §2). Convention: natural (hip/knee flexion, ankle dorsiflexion > 0).
+[N m], 40 N m (devices.md §2; ``exo_motors=off``: 0). Convention: natural (hip/knee flexion, ankle
+dorsiflexion > 0). Constants told to a controller: ``body_mass``, ``exo_mass`` [kg], ``g``,
+``exo_torque_limit`` [N m].
 """
 
 from __future__ import annotations
@@ -93,6 +95,8 @@ PARAMS = (
     Param("mtp_stiffness", MTP_STIFFNESS_PER_KG, "N m/(rad kg)", "passive MTP (toe) joint quasi-stiffness per body "
           "mass (Kim et al. 2012: 0.13 N m/kg peak at ~25 deg)", 0.0, 100.0),
     Param("mtp_damping", MTP_DAMPING, "N m s/rad", "passive MTP joint damping (estimate)", 0.0, 100.0),
+    Param("exo_motors", "on", "", "the Indego's hip and knee motor amplifiers: 'off' delivers no torque whatever "
+          "the controller commands (the experiments' motors-off reference runs)", choices=("on", "off")),
 )
 
 
@@ -186,7 +190,14 @@ def sensors(p: Mapping[str, Any]) -> tuple:
 
 def drives(p: Mapping[str, Any]) -> tuple:
     src = "devices.md §2 (Farris et al. 2011): 40 N m maximum, hip and knee"
-    return tuple(PowerLimitedDrive(a, EXO_TORQUE_LIMIT, source=src) for a in ("exo_hip", "exo_knee"))
+    limit = EXO_TORQUE_LIMIT if p["exo_motors"] == "on" else 0.0  # amplifiers off: no torque
+    return tuple(PowerLimitedDrive(a, limit, source=src) for a in ("exo_hip", "exo_knee"))
+
+
+def constants(p: Mapping[str, Any]) -> dict[str, float]:
+    """Figures a controller may be told: the wearer's and the exo's mass [kg], g [m/s^2], the motors'
+    torque limit [N m]."""
+    return {"body_mass": float(p["body_mass"]), "exo_mass": EXO_TOTAL, "g": 9.81, "exo_torque_limit": EXO_TORQUE_LIMIT}
 
 
 def devices(p: Mapping[str, Any]) -> tuple:
@@ -335,6 +346,7 @@ RIG = RigDefinition(
     sensors=sensors,
     drives=drives,
     devices=devices,
+    constants=constants,
     control_period=0.001,
     bench_experiment="indego-biodex",
     bench_overrides={"tests": "max_df"},

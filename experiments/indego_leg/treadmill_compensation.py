@@ -64,6 +64,11 @@ class PitchProbe:
         out[2] = self.tm.belt_speed(data, BELT)
 
 
+def noise_seed(seed: int, role: str) -> tuple[int, ...]:
+    """Seed sequence of the plate's measurement noise in the trial or the calibration run of ``seed``."""
+    return (NOISE_STREAM, seed, int(role == "calibration"))
+
+
 class _Suspended:
     """The wearer's reference with the pelvis ``lift`` higher: the foot never reaches the belt."""
 
@@ -96,6 +101,8 @@ class IndegoTreadmillCompensation(IndegoWalk):
     name = "indego-treadmill-compensation"
     description = "inertial pitch-moment compensation, eq. 2.1, under the indego_leg wearer walking (seed 002 §2.2)"
     duration = 60.0
+    main_signals = ("probes/pitch_moment", "probes/pitch_artifact", "probes/pitch_belt_speed", "probes/grf_fz")
+    main_metrics = ("rms_before_nm", "rms_after_nm", "reduction_pct", "r2_pct")
     params = tuple(q for q in IndegoWalk.params if q.name != "controller") + (
         Param("controller", "passive", "", "exo controller during the walking trial", choices=("vmr", "phase_pd", "passive")),
         Param("suspend_m", 0.25, "m", "calibration trial: the pelvis this much higher, the foot clear of the belt", 0.05, 1.0),
@@ -108,7 +115,6 @@ class IndegoTreadmillCompensation(IndegoWalk):
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         calibration = p["role"] == "calibration"
-        self._noise_seeds = {**getattr(self, "_noise_seeds", {}), p["role"]: (NOISE_STREAM, seed, int(calibration))}
         setup = super().setup(rig, p, seed + 1 if calibration else seed)  # another perturbation draw
         treadmill = next(d for d in setup.devices if isinstance(d, Treadmill))
         if calibration:
@@ -118,23 +124,23 @@ class IndegoTreadmillCompensation(IndegoWalk):
         return replace(setup, probes=tuple(setup.probes) + (PitchProbe(treadmill),))
 
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
-        return {"role": "calibration", "controller": "passive", "pulse_dv": 0.0}
+        # the unloaded calibration: the wearer hung up, the motors off whatever fills the exo slot
+        return {"role": "calibration", "controller": "passive", "pulse_dv": 0.0, "exo_motors": "off"}
 
-    def compensation(self, result: RunResult, p: Mapping[str, Any], baseline: RunResult | None) -> Compensation:
+    def compensation(self, result: RunResult, p: Mapping[str, Any], baseline: RunResult | None,
+                     seed: int = 0) -> Compensation:
         if baseline is None or baseline.status != "ok":
             raise BadInput("the unloaded calibration trial did not run")
-        seeds = getattr(self, "_noise_seeds", {})
-        cal, cal_true = sampled_trial(baseline, p, seeds.get("calibration", (NOISE_STREAM, 0, 1)),
-                                      "simulated calibration (unloaded)")
+        cal, cal_true = sampled_trial(baseline, p, noise_seed(seed, "calibration"), "simulated calibration (unloaded)")
         if np.max(np.abs(cal_true)) > 1.0:
             raise BadInput(f"the calibration trial is loaded (|true My| up to {np.max(np.abs(cal_true)):.1f} N m): "
                            "raise --set suspend_m")
-        trial, true = sampled_trial(result, p, seeds.get("trial", (NOISE_STREAM, 0, 0)), "simulated trial (leg walking)")
+        trial, true = sampled_trial(result, p, noise_seed(seed, "trial"), "simulated trial (leg walking)")
         return compensate(cal, trial, p, reference=true)
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
         result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
-        c = self.compensation(result, p, baseline)
+        c = self.compensation(result, p, baseline, run.seed)
         m = c.metrics()
         tr = result.trace
         walking = tr.t >= p["settle_s"]
@@ -142,13 +148,14 @@ class IndegoTreadmillCompensation(IndegoWalk):
         m["grf_peak_bw"] = float(np.max(tr["probes/grf_fz"][walking]) / weight) if walking.any() else float("nan")
         m["belt_speed_sd_mps"] = float(np.std(tr["probes/pitch_belt_speed"][walking])) if walking.any() else float("nan")
         m["samples_compensated"] = int(c.moment.size)
-        self._last = (id(result), c)
+        run.setup.state["compensation"] = c  # for plots(): this run's, no other's
         return m
 
     def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
-        result, rig, p = run.result, run.rig, run.params
-        key, c = getattr(self, "_last", (None, None))
-        return [compensation_plot(c, out_dir, "under the walking leg")] if key == id(result) else []
+        c = run.setup.state.get("compensation")
+        if c is None:
+            c = self.compensation(run.result, run.params, run.baseline, run.seed)
+        return [compensation_plot(c, out_dir, "under the walking leg")]
 
 
 EXPERIMENT = IndegoTreadmillCompensation()

@@ -17,9 +17,9 @@ Pipeline (offline, as the seed):
    the sign of the largest excursion as flexion (a walking knee flexes ~60°, it never hyperextends
    that far).
 
-   Without a file (``source=auto``): the simulated perturbed-walking trial of the ``indego_leg`` rig
-   (``experiments.indego_walk.walking_trial``, its own moment noise) when that module exists;
-   otherwise, or with ``--set source=synthetic``, a **synthetic trial**: Winter's (1987) natural-cadence hip/knee/ankle cycle
+   Without a file (``source=auto`` or ``simulated``): the simulated perturbed-walking trial of the
+   ``indego_leg`` rig (``indego-walk``'s ``walking_trial``, motors off, its own moment noise); with
+   ``--set source=synthetic``, a **synthetic trial**: Winter's (1987) natural-cadence hip/knee/ankle cycle
    (``vmr_step_size_study.WINTER_NATURAL_DEG``) and the packaged OpenSim subject's right-foot vertical
    GRF cycle (``leg_testbench/data/normal_walking_grf.mot``), repeated with stride-to-stride
    variability (smooth random stride time ±3 %, ankle amplitude ±15 % and offset ±2°, knee/hip
@@ -54,19 +54,21 @@ u_max, over 10 PSO repeats on 8 min of one subject), ``r2_at_60pct``, ``r2_min``
 ``r2_time_series``, ``gait_cycles``, ``evaluations``, ``evaluations_per_s``, ``best_cost``, the fitted
 parameters (``fit_<name>``) and, for the synthetic trial, the truth (``truth_<name>``).
 
-The rig run: the gh2010 walker hung up (no ``indego_leg`` rig is registered yet) replays the trial's
-kinematics on its left leg for ``--duration``, with measured and predicted ankle torque, stance and
-the activations as controller signals, for the recording. The fit itself happens in ``setup`` (once
-per parameter set and seed), before that run.
+The rig run: the gh2010 walker hung up replays the trial's kinematics on its left leg for
+``--duration`` (slot ``leg``: ``controllers.joint_pd.JointPD`` on the encoders ``l_hip``, ``l_knee``,
+``l_ankle`` (+ ``_velocity``) and the protocol inputs ``reference/l_<joint>``, the trial's angles,
+looped; it writes ``l_hip``, ``l_knee``, ``l_ankle``), with the measured and predicted ankle torque,
+stance and the activations as probes (``probes/ankle_torque_measured``, ...), for the recording. The
+fit itself happens in ``setup``, once per run, before that run; its result lives in the run's
+``Setup.state`` (metrics and plots read it there).
 """
 
 from __future__ import annotations
 
-import importlib
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -74,7 +76,9 @@ import numpy as np
 from scipy import signal
 
 import leg_testbench
-from leg_testbench.control import RigIO, SignalFrame
+from leg_testbench.control import SignalInfo, Slot
+from leg_testbench.controllers import joint_pd
+from leg_testbench.controllers.joint_pd import JointPD
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.gait import cycle_stats, detect_events, load_table
@@ -82,7 +86,6 @@ from leg_testbench.controllers import vmr_predict as vp
 from leg_testbench.optimize import FAILED_COST, ParameterSpace
 from leg_testbench.optimize.pso import PSO
 from leg_testbench.rig import Param, Rig
-from leg_testbench.sim import RunResult
 
 from ..gh2010_walker.vmr_step_size_study import WINTER_NATURAL_DEG
 
@@ -247,28 +250,17 @@ def synthetic_trial(duration: float, seed: int, noise_nm: float = SEED_NOISE_NM,
 
 def default_trial(duration: float, seed: int, speed: float, noise_nm: float, step: float,
                   source: str = "auto") -> GaitTrial:
-    """The simulated indego_leg walking trial if ``experiments.indego_walk`` exists (``source``
-    "auto" or "simulated"), else (or for "synthetic") the synthetic one."""
+    """The simulated indego_leg walking trial (``source`` "auto" or "simulated": ``indego-walk``'s
+    :func:`~.walk.walking_trial`, motors off), or (for "synthetic") the synthetic one."""
     if source == "synthetic":
         return synthetic_trial(duration, seed, noise_nm, step)
-    try:
-        module = importlib.import_module("experiments.indego_walk")
-    except ModuleNotFoundError as exc:
-        if exc.name != "experiments.indego_walk":
-            raise  # the module exists but is broken: say so, do not fall back silently
-        module = None
-    walking_trial = getattr(module, "walking_trial", None)
-    if walking_trial is None:
-        if source == "simulated":
-            raise BadInput("--set source=simulated: experiments.indego_walk.walking_trial is not available")
-        trial = synthetic_trial(duration, seed, noise_nm, step)
-        trial.notes.append("experiments.indego_walk.walking_trial not available: synthetic trial")
-        return trial
+    from .walk import walking_trial
+
     d = walking_trial(duration_s=duration, seed=seed, speed=speed)
     t = np.asarray(d["time"], dtype=float)
     missing = [c for c in ("ankle_angle_r", MOMENT_COLUMN, GRF_COLUMN) if c not in d]
     if missing:
-        raise BadInput(f"experiments.indego_walk.walking_trial gave no {', '.join(missing)}")
+        raise BadInput(f"indego-walk's walking_trial gave no {', '.join(missing)}")
     cols = {k: (t, np.asarray(d[k], dtype=float)) for k in (*ANGLE_COLUMNS, MOMENT_COLUMN, GRF_COLUMN) if k in d}
     trial = trial_from_columns("indego_walk (simulated indego_leg)", cols)
     return trial
@@ -406,47 +398,54 @@ def _nan_none(x: float) -> float | None:
 
 
 # --- the rig run: kinematic replay ------------------------------------------------------------------
-class ReplayControl:
-    """Servoes the walker's left leg to the trial's joint angles (looped) and reports measured and
-    predicted ankle torque, stance and activations as signals."""
+REPLAY_JOINTS = tuple(f"l_{j}" for j in VMR_JOINTS)  # the walker's left leg: actuators and encoders
+REPLAY_KP, REPLAY_KD = 400.0, 20.0  # N m/rad, N m s/rad
 
-    def __init__(self, problem: Problem, predicted: np.ndarray, activation: np.ndarray, period: float,
-                 kp: float = 400.0, kd: float = 20.0):
-        self.period, self.kp, self.kd = period, kp, kd
+
+def replay_index(problem: Problem, t: float) -> tuple[float, int]:
+    """(trial time, fine-grid index) that the replay shows at run time t (the trial looped)."""
+    grid = problem.grid
+    tt = grid[0] + math.fmod(t, grid[-1] - grid[0])
+    return tt, min(int((tt - grid[0]) / problem.predictor.h), grid.size - 1)
+
+
+class ReplayReference:
+    """Protocol input: the trial's hip, knee and ankle angles (looped), as ``reference/l_<joint>``
+    [rad], for the servo on the walker's left leg."""
+
+    infos = tuple(SignalInfo(f"reference/{j}", "rad", description=f"the trial's {j[2:]} angle (natural "
+                             "convention), replayed in a loop") for j in REPLAY_JOINTS)
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+
+    def read(self, t: float, data, out: np.ndarray) -> None:
+        q = self.problem.predictor.q[replay_index(self.problem, t)[1]]
+        out[0], out[1], out[2] = q[0], q[1], q[2]
+
+
+class ReplayProbe:
+    """The trial beside the replay, for the recording: measured and predicted ankle torque [N m], vertical
+    GRF [N], stance, the fitted VMR's activations, at the replayed time."""
+
+    names = ("ankle_torque_measured", "ankle_torque_predicted", "grf_vertical", "stance",
+             *(f"a_{m}" for m in vp.ANKLE_MUSCLES))
+
+    def __init__(self, problem: Problem, predicted: np.ndarray, activation: np.ndarray):
         self.problem, self.predicted, self.activation = problem, predicted, activation
-        self._signals = {"ankle_torque_measured": 0.0, "ankle_torque_predicted": 0.0, "grf_vertical": 0.0,
-                         "stance": 0.0, **{f"q_{j}": 0.0 for j in VMR_JOINTS},
-                         **{f"a_{m}": 0.0 for m in vp.ANKLE_MUSCLES}}
-        self._cmd: dict[str, float] = {}
 
-    def reset(self, io: RigIO) -> None:
-        names = [s.name for s in io.sensors]
-        self._leg = {j: (names.index(f"l_{j}"), names.index(f"l_{j}_velocity")) for j in VMR_JOINTS}
-        self._cmd = {a.name: 0.0 for a in io.actuators}
-
-    def step(self, t: float, y: SignalFrame) -> Mapping[str, float]:
+    def read(self, t: float, data, out: np.ndarray) -> None:
         pr = self.problem
-        grid = pr.grid
-        tt = grid[0] + math.fmod(t, grid[-1] - grid[0])
-        k = min(int((tt - grid[0]) / pr.predictor.h), grid.size - 1)
-        q = pr.predictor.q[k]
-        v = y.values
-        for i, j in enumerate(VMR_JOINTS):
-            iq, iv = self._leg[j]
-            self._cmd[f"l_{j}"] = self.kp * (q[i] - v[iq]) - self.kd * v[iv]
-        s = self._signals
-        s["ankle_torque_measured"] = float(np.interp(tt, pr.trial.t_moment, pr.trial.moment))
-        s["ankle_torque_predicted"] = float(self.predicted[k])
-        s["grf_vertical"] = float(np.interp(tt, pr.trial.t_grf, pr.trial.grf))
-        s["stance"] = float(pr.predictor.stance[k])
-        for i, j in enumerate(VMR_JOINTS):
-            s[f"q_{j}"] = float(q[i])
-        for i, m in enumerate(vp.ANKLE_MUSCLES):
-            s[f"a_{m}"] = float(self.activation[k, i])
-        return self._cmd
+        tt, k = replay_index(pr, t)
+        out[0] = float(np.interp(tt, pr.trial.t_moment, pr.trial.moment))
+        out[1] = float(self.predicted[k])
+        out[2] = float(np.interp(tt, pr.trial.t_grf, pr.trial.grf))
+        out[3] = float(pr.predictor.stance[k])
+        out[4:4 + len(vp.ANKLE_MUSCLES)] = self.activation[k]
 
-    def signals(self) -> Mapping[str, float]:
-        return self._signals
+
+REPLAY_SLOT = Slot("leg", "servo of the walker's left leg onto the trial's joint angles (kinematic replay)",
+                   sensors=joint_pd.sensors(REPLAY_JOINTS), actuators=REPLAY_JOINTS)
 
 
 @dataclass
@@ -468,8 +467,8 @@ class IndegoVMRFit(Experiment):
     rig_defaults = {"mount": "hanging"}
     params = (
         Param("data", "", "", "trial file: OpenSim .mot/.sto or CSV with OpenSim column names (default: simulated/synthetic trial)"),
-        Param("source", "auto", "", "without data: 'simulated' indego_leg walk (indego_walk.walking_trial), "
-              "'synthetic' (module docstring), 'auto' the first available", choices=("auto", "simulated", "synthetic")),
+        Param("source", "auto", "", "without data: 'simulated' indego_leg walk (indego-walk's walking_trial), "
+              "'synthetic' (module docstring), 'auto' the simulated one", choices=("auto", "simulated", "synthetic")),
         Param("moments", "", "", "inverse-dynamics file holding ankle_angle_r_moment (default: the data file)"),
         Param("grf", "", "", "GRF file holding ground_force_vy (default: the data file)"),
         Param("knee_convention", "auto", "", "sign of knee_angle_r in flexion", choices=("auto", "flexion_negative", "flexion_positive")),
@@ -487,8 +486,11 @@ class IndegoVMRFit(Experiment):
         Param("noise_nm", SEED_NOISE_NM, "N m", "measurement noise SD of the synthetic torque (seed Table 2.1 residual)", 0.0, 100.0),
     )
 
-    def __init__(self):
-        self._cache: dict[Any, Analysis] = {}
+    slots = (REPLAY_SLOT,)
+    inputs = ReplayReference.infos
+
+    def slot_table(self, rig: Rig, p: Mapping[str, Any]) -> tuple[Slot, ...]:
+        return (replace(REPLAY_SLOT, period=rig.definition.control_period),)
 
     def load(self, p: Mapping[str, Any], seed: int) -> GaitTrial:
         if p["data"]:
@@ -498,9 +500,7 @@ class IndegoVMRFit(Experiment):
         return default_trial(p["trial_duration_s"], seed, p["speed"], p["noise_nm"], p["step_ms"] * 1e-3, p["source"])
 
     def analyse(self, p: Mapping[str, Any], seed: int) -> Analysis:
-        key = (tuple(sorted((k, str(v)) for k, v in p.items() if k != "duration_s")), seed)
-        if key in self._cache:
-            return self._cache[key]
+        """Load, fit and analyse (once per run, in setup())."""
         trial = self.load(p, seed)
         problem = build_problem(trial, p["step_ms"] * 1e-3, p["stance_threshold_n"])
         names = vp.parameter_names(p["with_umax"])
@@ -511,23 +511,17 @@ class IndegoVMRFit(Experiment):
         tau, act = problem.predictor.run(fit.best)
         tau, act = tau.copy(), act.copy()
         stats = cycle_statistics(problem, tau, p["regression_pct"])
-        analysis = Analysis(problem, fit, nominal_eval, tau, act, stats)
-        self._cache = {key: analysis}
-        return analysis
-
-    def _latest(self) -> Analysis:
-        """The analysis of the last setup() (metrics and plots are not handed the seed)."""
-        if not self._cache:
-            raise RuntimeError("indego-vmr-fit: metrics before setup")
-        return next(iter(self._cache.values()))
+        return Analysis(problem, fit, nominal_eval, tau, act, stats)
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         a = self.analyse(p, seed)
-        return Setup(controller=ReplayControl(a.problem, a.predicted, a.activation, rig.definition.control_period))
+        return Setup(controllers={"leg": lambda ctx: JointPD(REPLAY_JOINTS, REPLAY_KP, REPLAY_KD, ctx.period)},
+                     inputs=[ReplayReference(a.problem)], probes=[ReplayProbe(a.problem, a.predicted, a.activation)],
+                     state={"analysis": a})
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
         result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
-        a = self._latest()
+        a: Analysis = run.setup.state["analysis"]
         s, fit = a.stats, a.fit
         n_cycles = int(s.measured.shape[0])
         m: dict[str, Any] = {
@@ -578,7 +572,7 @@ class IndegoVMRFit(Experiment):
         result, rig, p = run.result, run.rig, run.params
         from leg_testbench.plots import _figure
 
-        a = self._latest()
+        a: Analysis = run.setup.state["analysis"]
         s, pr = a.stats, a.problem
         paths = []
         plt, fig, axes = _figure(2, 2, (11.0, 8.0))

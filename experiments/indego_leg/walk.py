@@ -26,12 +26,19 @@ the strides before) and ``pulse_pre_<signal>_change`` (the same just before the 
 Belt: the seed's perturbation generator (``leg_testbench.perturbation``, §2.1) with the SD of
 ``SEED_TARGETS`` interpolated at ``speed`` (``perturbation_sd`` < 0) or as given (0: constant speed).
 
-Controllers (``--set controller=``): ``vmr`` (D.5–D.11 via ``controllers.vmr.knee_hip_stimulation``
-on VAS, HAM, GLU, HFL, GAS virtual muscles, exo torque = ``assist_share`` × muscle torque),
-``phase_pd`` (``controllers.indego_phase_pd``), ``passive`` (motors off).
+Controller slot ``exo`` (main): the Indego's hip and knee motor torques ``exo_hip``, ``exo_knee``
+[N m], from the exo's own sensors (encoders, FSRs, trunk sensor, the other foot's load); the protocol
+gives it no inputs (the shipped controllers find the gait phase from the foot loads themselves). Its
+shipped controller (``--set controller=``): ``vmr`` (``controllers.indego_exo.IndegoVMRKneeHip``:
+D.5–D.11 via ``controllers.vmr.knee_hip_stimulation`` on VAS, HAM, GLU, HFL, GAS virtual muscles, exo
+torque = ``assist_share`` × muscle torque, loads per the weight of wearer + exo from the rig's
+constants), ``phase_pd`` (``controllers.indego_phase_pd``), ``passive`` (motors off,
+``controllers.indego_exo.PassiveExo``); the slot lists the sensors the chosen one reads. The human
+simulated wearer and the belts are the plant (devices), not slots.
 
 Human reference: the wearer's net joint moments in the same trial with the motors off (the baseline
-run, same belt). Metrics per controller: ``{hip,knee}_torque_rms_vs_reference_nm`` = RMS(exo torque −
+run, same belt; the rig's ``exo_motors=off``, so the reference is motors-off whatever controller fills
+the exo slot). Metrics per controller: ``{hip,knee}_torque_rms_vs_reference_nm`` = RMS(exo torque −
 ``assist_share`` × reference moment), ``peak_{thigh,shank}_cuff_force_n``, the response to the belt:
 ``{hip,knee}_human_moment_change_rms_nm`` (wearer's moments vs the motors-off run) and
 ``{hip,knee}_exo_torque_cycle_sd_nm`` (cycle-to-cycle SD of the exo torque, mean over the cycle: the
@@ -43,7 +50,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -51,14 +58,14 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from leg_testbench.control import ControllerContext, Slot
+from leg_testbench.controllers import indego_phase_pd
+from leg_testbench.controllers.indego_exo import ACTUATORS, VMR_SENSORS, IndegoVMRKneeHip, PassiveExo
 from leg_testbench.controllers.indego_phase_pd import IndegoPhasePD
-from leg_testbench.controllers.vmr import DelayLine, VMRKneeHipParams, knee_hip_stimulation
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, RunContext, Setup, prepare
 from leg_testbench.gait import first_cycle, fit_periodic, load_table
 from leg_testbench.gait.reference import BUILTIN_GRF, BUILTIN_KINEMATICS
-from leg_testbench.muscles import VMRMuscles, vmr_leg_muscles
-from leg_testbench.muscles.params import VMRParams
 from leg_testbench.perturbation import SEED_TARGETS, RandomSpeed, calibrate
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
@@ -80,7 +87,7 @@ GRAVITY = 9.81
 # Damping: estimate (damping ratio ~0.3 on the segment inertias about each joint, leg + exo).
 WEARER_STIFFNESS = tuple(math.degrees(k) for k in (2.0, 3.5, 6.0))
 WEARER_DAMPING = (8.0, 4.0, 2.0)
-CONTACT_N = 20.0  # stance threshold on the FSR sum / plate [N] (estimate; FSR noise 2 N)
+CONTACT_N = 20.0  # heel-strike threshold on the normative GRF [N] (the exo controllers' stance: indego_exo.STANCE_N)
 
 
 @dataclass(frozen=True)
@@ -330,112 +337,6 @@ def pelvis_height(rig: Rig, g: NormativeGait, n: int = 200, knots: int = 40, cle
     return fit_periodic(taus, z, period=g.period, knots=knots)
 
 
-class PassiveExo:
-    """Motors off."""
-
-    def __init__(self, period: float = 1e-3):
-        self.period = period
-
-    def reset(self, io) -> None:
-        pass
-
-    def step(self, t, y):
-        return {"exo_hip": 0.0, "exo_knee": 0.0}
-
-    def signals(self):
-        return {}
-
-
-def knee_hip_muscles() -> VMRParams:
-    """VAS, HAM, GAS from the shared VMR set; GLU and HFL (not in it) from the Geyer–Herr table
-    (reference §2: F_max 1500 / 2000 N, l_opt 0.11 m, slack 0.13 / 0.10 m, constant hip arm 0.10 m)."""
-    base = vmr_leg_muscles(("VAS", "HAM", "GAS"))
-    f_max = np.concatenate([base.f_max, [1500.0, 2000.0]])
-    l_opt = np.concatenate([base.l_opt, [0.11, 0.11]])
-    slack = np.concatenate([base.see_slack, [0.13, 0.10]])
-    d = np.vstack([base.d, [[-0.10, 0.0, 0.0], [0.10, 0.0, 0.0]]])
-    return base.with_(names=base.names + ("GLU", "HFL"), f_max=f_max, l_opt=l_opt, see_slack=slack,
-                      L0=l_opt + slack, d=d, delays=np.concatenate([base.delays, [0.005, 0.005]]))
-
-
-class IndegoVMRKneeHip:
-    """The exo's hip and knee motors driven by virtual muscles VAS, HAM, GLU, HFL, GAS with the D.5–D.11
-    reflexes (``knee_hip_stimulation``) and GAS's D.3; the ankle encoder feeds GAS (seed §5.2).
-    Stance: FSR sum > 20 N; double support: also the other foot loaded; trunk lean forward = −trunk
-    pitch; loads per body weight (wearer + exo). Exo torque = ``share`` × muscle torque."""
-
-    def __init__(self, body_weight: float, share: float, period: float = 1e-3, substeps: int = 2,
-                 params: VMRKneeHipParams | None = None, g_gas: float = 1.1, s0_gas: float = 0.01):
-        self.period, self.substeps, self.share, self.bw = period, int(substeps), float(share), float(body_weight)
-        self.p = params or VMRKneeHipParams()
-        self.mp = knee_hip_muscles()
-        self.muscles = VMRMuscles(self.mp)
-        self.i = {n: self.mp.index(n) for n in self.mp.names}
-        self.ticks = {n: max(int(round(float(self.mp.delays[self.i[n]]) / period)), 1) for n in self.mp.names}
-        top = max(self.ticks.values()) + 1
-        self.lines = {k: DelayLine(top) for k in ("f_VAS", "f_HAM", "f_GLU", "f_GAS", "l_HFL", "l_HAM", "knee", "knee_rate",
-                                                   "ipsi", "contra", "theta", "theta_rate")}
-        self.g_gas, self.s0_gas = g_gas, s0_gas
-        self.u = np.full(self.mp.n, 0.01)
-        self.q = np.zeros(3)
-        self.theta_to = 0.0
-        self._was_stance = False
-        self._started = False
-        self._cmd = {"exo_hip": 0.0, "exo_knee": 0.0}
-        self._sig = {"muscle_hip_torque": 0.0, "muscle_knee_torque": 0.0, "stance": 0.0,
-                     **{f"u_{n}": 0.0 for n in self.mp.names}}
-
-    def reset(self, io) -> None:
-        self._started = False
-
-    def step(self, t: float, y) -> Mapping[str, float]:
-        q = self.q
-        q[0], q[1], q[2] = y["hip_angle"], y["knee_angle"], y["ankle_angle"]
-        if not self._started:
-            self.muscles.reset(q, 0.01)
-            for line in self.lines.values():
-                line.filled = False
-            self._started = True
-        m, fmax, i = self.muscles, self.mp.f_max, self.i
-        ipsi = (y["fsr_heel"] + y["fsr_toe"]) / self.bw
-        contra = y["contra_load"] / self.bw
-        stance = ipsi * self.bw > CONTACT_N
-        theta, theta_rate = -y["trunk_pitch"], -y["trunk_pitch_velocity"]
-        if self._was_stance and not stance:
-            self.theta_to = theta
-        self._was_stance = stance
-        L = self.lines
-        for key, v in (("f_VAS", m.force[i["VAS"]] / fmax[i["VAS"]]), ("f_HAM", m.force[i["HAM"]] / fmax[i["HAM"]]),
-                       ("f_GLU", m.force[i["GLU"]] / fmax[i["GLU"]]), ("f_GAS", m.force[i["GAS"]] / fmax[i["GAS"]]),
-                       ("l_HFL", m.lce_norm[i["HFL"]]), ("l_HAM", m.lce_norm[i["HAM"]]), ("knee", q[1]),
-                       ("knee_rate", y["knee_velocity"]), ("ipsi", ipsi), ("contra", contra), ("theta", theta),
-                       ("theta_rate", theta_rate)):
-            L[key].push(float(v))
-        tk, tv, th = self.ticks["GAS"], self.ticks["VAS"], self.ticks["HAM"]
-        dsup = 1.0 if (stance and contra * self.bw > CONTACT_N) else 0.0
-        u = knee_hip_stimulation(self.p, stance, dsup, f_vas=L["f_VAS"].read(tv), knee_flexion=L["knee"].read(tv),
-                                 knee_flexion_rate=L["knee_rate"].read(tv), load_ipsi=L["ipsi"].read(th),
-                                 load_contra=L["contra"].read(tv), theta=L["theta"].read(th),
-                                 theta_rate=L["theta_rate"].read(th), theta_to=self.theta_to,
-                                 f_ham=L["f_HAM"].read(th), f_glu=L["f_GLU"].read(th), lce_hfl=L["l_HFL"].read(th),
-                                 lce_ham=L["l_HAM"].read(th))
-        u_gas = self.s0_gas + (self.g_gas * L["f_GAS"].read(tk) if stance else 0.0)  # D.3
-        for n, v in u.items():
-            self.u[i[n]] = v
-        self.u[i["GAS"]] = min(max(u_gas, 0.0), 1.0)
-        tau = m.step(q, self.u, self.period, self.substeps)
-        self._cmd["exo_hip"] = self.share * float(tau[0])
-        self._cmd["exo_knee"] = self.share * float(tau[1])
-        s = self._sig
-        s["muscle_hip_torque"], s["muscle_knee_torque"], s["stance"] = float(tau[0]), float(tau[1]), float(stance)
-        for n in self.mp.names:
-            s[f"u_{n}"] = float(self.u[i[n]])
-        return self._cmd
-
-    def signals(self) -> Mapping[str, float]:
-        return self._sig
-
-
 class WalkProbe:
     """After the step: right-belt plate wrench (Fx, Fz, My), belt speed, the wearer's joint moments."""
 
@@ -493,12 +394,34 @@ def perturbation_sd(speed: float, sd: float) -> float:
     return float(np.interp(speed, v, [SEED_TARGETS[x] for x in v]))
 
 
+def _vmr_exo(ctx: ControllerContext) -> IndegoVMRKneeHip:
+    c = ctx.constants
+    return IndegoVMRKneeHip((c["body_mass"] + c["exo_mass"]) * c["g"], ctx.params["assist_share"], ctx.period)
+
+
+# the shipped controller of the exo slot, by --set controller=
+EXO_CONTROLLERS = {
+    "vmr": _vmr_exo,
+    "phase_pd": lambda ctx: IndegoPhasePD(period=ctx.period),
+    "passive": lambda ctx: PassiveExo(ctx.period),
+}
+EXO_SENSORS = {"vmr": VMR_SENSORS, "phase_pd": indego_phase_pd.SENSORS, "passive": ()}
+EXO_SLOT = Slot("exo", "the Indego's hip and knee motor torques, from the exo's encoders, FSRs, trunk sensor and "
+                "the other foot's load (sensors: those the --set controller= choice reads)",
+                sensors=VMR_SENSORS, actuators=ACTUATORS)
+
+
 class IndegoWalk(Experiment):
     name = "indego-walk"
     rig = "indego_leg"
     controller = "vmr knee/hip reflexes | phase-based PD | passive, in the Indego's motors"
     description = "Seed 002 §5.2: Indego hip/knee motors with VMR reflexes or phase PD, wearer on the perturbed treadmill"
     duration = 10.0
+    slots = (EXO_SLOT,)
+    main_signals = ("probes/exo_hip_torque", "probes/exo_knee_torque", "probes/human_hip_moment",
+                    "probes/human_knee_moment", "probes/thigh_cuff_force", "probes/grf_fz")
+    main_metrics = ("hip_torque_rms_vs_reference_nm", "knee_torque_rms_vs_reference_nm", "peak_thigh_cuff_force_n",
+                    "peak_shank_cuff_force_n", "hip_human_moment_change_rms_nm", "knee_human_moment_change_rms_nm")
     rig_defaults = {"station": "treadmill"}
     params = (
         Param("controller", "vmr", "", "exo controller", choices=("vmr", "phase_pd", "passive")),
@@ -531,6 +454,10 @@ class IndegoWalk(Experiment):
         Param("response_s", 0.5, "s", "response window after the pulse onset", 0.05, 5.0),
     )
 
+    def slot_table(self, rig: Rig, p: Mapping[str, Any]) -> tuple[Slot, ...]:
+        """The exo slot reads what the chosen shipped controller reads."""
+        return (replace(EXO_SLOT, sensors=EXO_SENSORS[p["controller"]], period=rig.definition.control_period),)
+
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         if rig.params["station"] != "treadmill":
             raise BadInput("indego-walk needs the rig's station=treadmill")
@@ -546,19 +473,15 @@ class IndegoWalk(Experiment):
         gains = {} if p["wearer"] == "servo" else dict(kp=WEARER_STIFFNESS, kd=WEARER_DAMPING)
         human = SimulatedHuman(ref, harness_k=(3000.0, p["harness_kz"], 3000.0), harness_c=(1000.0, p["harness_cz"], 150.0),
                                lift=ref.lift, vertical=p["vertical_support"], **gains)
-        period = rig.definition.control_period
-        weight = (rig.params["body_mass"] + EXO_TOTAL) * GRAVITY
-        ctrl = {"vmr": lambda: IndegoVMRKneeHip(weight, p["assist_share"], period),
-                "phase_pd": lambda: IndegoPhasePD(period=period),
-                "passive": lambda: PassiveExo(period)}[p["controller"]]()
         q0, _, z0, tilt0 = ref(0.0)[:4]
         pose = {"hip": q0[0], "knee": q0[1], "ankle": q0[2], "exo_hip": q0[0], "exo_knee": q0[1], "exo_ankle": q0[2],
                 "pelvis_z": z0 + 0.005, "pelvis_tilt": tilt0}
-        return Setup(controller=ctrl, devices=(treadmill, human), initial_qpos=pose,
-                     probes=(WalkProbe(rig, treadmill), CuffProbe(rig.model)))
+        return Setup(controllers={"exo": EXO_CONTROLLERS[p["controller"]]}, devices=(treadmill, human),
+                     initial_qpos=pose, probes=(WalkProbe(rig, treadmill), CuffProbe(rig.model)))
 
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
-        return None if p["controller"] == "passive" else {"controller": "passive"}
+        # the human reference: the same trial with the Indego's motors off (whatever the exo slot commands)
+        return None if p["controller"] == "passive" else {"controller": "passive", "exo_motors": "off"}
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
         result, rig, p, baseline = run.result, run.rig, run.params, run.baseline

@@ -20,6 +20,14 @@ the artifact) is the reference: the statistics are of the error against it. Both
 ``--duration`` (default 120 s). The same protocol with the ``indego_leg`` wearer walking on the
 belt instead of the box: ``indego-treadmill-compensation``.
 
+Controller slot ``belt`` (main): the treadmill drive's belt-speed set-point ``belt_speed`` [m/s] (rig
+``treadmill``'s ``BeltDrive`` ramps the belt to it over the sample period), from the protocol input
+``reference/belt_speed``, the perturbation profile (files mode: the constant ``speed``) one sample
+period ahead. The shipped controller (``controllers.belt_setpoint.BeltSetpoint``) passes it through,
+which gives the belt the generator's profile, linear between its 100 Hz samples. In files mode the
+metrics are the files' (the simulated idle treadmill does not enter them), so a controller changes
+nothing there; in simulation it moves the belt, hence the artifact and everything measured.
+
 Metrics (as the seed's calculate_statistics.m): ``rms_before_nm``, ``rms_after_nm``,
 ``reduction_pct``, ``r2_pct``; also the model's θ and static gain. Seed Table 2.1: 1.2 m/s R² 72.08 %,
 2.77 → 1.46 N·m (47.37 %); 2.0 m/s R² 96.75 %, 11.51 → 2.07 N·m (81.98 %).
@@ -28,18 +36,24 @@ Metrics (as the seed's calculate_statistics.m): ``rms_before_nm``, ``rms_after_n
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from leg_testbench.control import SignalInfo, Slot
+from leg_testbench.controllers import belt_setpoint
+from leg_testbench.controllers.belt_setpoint import BeltSetpoint
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, RunContext, Setup
 from leg_testbench.inertial_compensation import Compensation, Trial, calibrate_and_apply, load_trial
-from leg_testbench.perturbation import SEED_CUTOFF_HZ, RandomSpeed, calibrate
+from leg_testbench.perturbation import SEED_CUTOFF_HZ, V_MAX, V_MIN, RandomSpeed, calibrate
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
-from leg_testbench.treadmill import Treadmill
+from leg_testbench.treadmill import Treadmill, as_profile
+
+from .rig import BeltDrive
 
 SHARED_FILE = Path("shared/data/treadmill_unloaded/RandomSlowSpeed1.txt")
 # |static gain| of eq. 2.1 fitted on the shared unloaded files: 2.7–2.9 kg·m at 1.2 and 2.0 m/s
@@ -50,20 +64,23 @@ MOMENT_NOISE = 4.0
 NOISE_STREAM = 0x6E6F6973  # seed-sequence key of the measurement noise
 
 
-class _Idle:
-    """No commands: the treadmill is the only device, driven by its own profile."""
+class BeltSetpointInput:
+    """Protocol input ``reference/belt_speed``: the belt-speed profile one control period ``lead`` ahead,
+    the set-point the drive is to reach by the next command (the generator's next 100 Hz sample)."""
 
-    def __init__(self, period: float):
-        self.period = period
+    infos = (SignalInfo("reference/belt_speed", "m/s", V_MIN, V_MAX,
+                        "the protocol's belt speed one control period ahead (the perturbation generator's next "
+                        "sample): the set-point for the end of this period"),)
 
-    def reset(self, io) -> None:
-        pass
+    def __init__(self, profile, lead: float):
+        self.profile, self.lead = profile, float(lead)
 
-    def step(self, t: float, y) -> dict[str, float]:
-        return {}
+    def read(self, t: float, data, out: np.ndarray) -> None:
+        out[0] = self.profile(t + self.lead)
 
-    def signals(self) -> dict[str, float]:
-        return {}
+
+BELT_SLOT = Slot("belt", "the treadmill drive's belt-speed set-point, from the protocol's belt-speed profile",
+                 sensors=belt_setpoint.SENSORS, actuators=belt_setpoint.ACTUATORS)
 
 
 class _PlateProbe:
@@ -165,7 +182,7 @@ def _sim_trial(result: RunResult, p: Mapping[str, Any], name: str) -> tuple[Tria
 class TreadmillCompensation(Experiment):
     name = "treadmill-compensation"
     rig = "treadmill"
-    controller = "none"
+    controller = "belt-speed set-point = the perturbation profile (controllers.belt_setpoint)"
     description = "inertial pitch-moment compensation of a perturbed treadmill, eq. 2.1 (seed 002 §2.2)"
     duration = 120.0
     params = (
@@ -186,21 +203,34 @@ class TreadmillCompensation(Experiment):
     )
     rig_defaults = {"load_kg": 20.0}
 
+    slots = (BELT_SLOT,)
+    inputs = BeltSetpointInput.infos
+    main_signals = ("probes/belt_speed", "probes/pitch_moment", "probes/artifact")
+    main_metrics = ("rms_before_nm", "rms_after_nm", "reduction_pct", "r2_pct", "belt_speed_sd_mps")
+
+    def slot_table(self, rig: Rig, p: Mapping[str, Any]) -> tuple[Slot, ...]:
+        return (replace(BELT_SLOT, period=p["sample_period_s"]),)
+
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         files = file_mode(p)
         if files is not None:
             for path in set(files):  # bad input before the run, not after it
                 load_trial(path)
-            treadmill = Treadmill(p["speed"])
+            profile, inertia = as_profile(p["speed"]), 0.0
         else:
             perturbation_seed = seed + 1 if p["role"] == "calibration" else seed
             settings = calibrate(p["speed"], p["speed_sd"], p["cutoff_hz"])
-            treadmill = Treadmill(RandomSpeed(settings, p["duration_s"] + 1.0, perturbation_seed),
-                                  pitch_inertia=p["pitch_inertia"])
+            profile = RandomSpeed(settings, p["duration_s"] + 1.0, perturbation_seed)
+            inertia = p["pitch_inertia"]
+        # the belt starts at the profile's first speed; from then on the drive follows the belt slot's set-point
+        treadmill = Treadmill(float(profile(0.0)), pitch_inertia=inertia)
+        drive = BeltDrive(p["sample_period_s"])
         # its own stream: the generator's default_rng(seed) would repeat the acceleration samples
         noise_seed = (NOISE_STREAM, seed, 1 if p["role"] == "calibration" else 0)
         probe = _PlateProbe(treadmill, p["moment_noise_nm"], noise_seed)
-        return Setup(controller=_Idle(p["sample_period_s"]), devices=[treadmill, probe], probes=[probe])
+        return Setup(controllers={"belt": lambda ctx: BeltSetpoint(ctx.period)},
+                     inputs=[BeltSetpointInput(profile, p["sample_period_s"])],
+                     devices=[treadmill, drive, probe], probes=[probe])
 
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
         if file_mode(p) is not None:
@@ -225,13 +255,14 @@ class TreadmillCompensation(Experiment):
         m["samples_compensated"] = int(c.moment.size)
         if file_mode(p) is None:
             m["belt_speed_sd_mps"] = float(np.std(result.trace["probes/belt_speed"]))
-        self._last = (id(result), c)  # for plots(), which is not handed the baseline run
+        run.setup.state["compensation"] = c  # for plots(): this run's, no other's
         return m
 
     def plots(self, run: RunContext, out_dir: Path) -> list[Path]:
-        result, rig, p = run.result, run.rig, run.params
-        key, c = getattr(self, "_last", (None, None))
-        return [compensation_plot(c, out_dir)] if key == id(result) else []
+        c = run.setup.state.get("compensation")
+        if c is None:
+            c = self.compensation(run.result, run.params, run.baseline)
+        return [compensation_plot(c, out_dir)]
 
 
 def compensation_plot(c: Compensation, out_dir: Path, what: str = "") -> Path:

@@ -8,6 +8,16 @@ would, at a known, almost constant centre of pressure. It stands in for "a perso
 ``treadmill-compensation``'s simulated mode (seed 002 §2.2); ``indego-treadmill-compensation`` runs
 the same protocol under the ``indego_leg`` wearer walking.
 Its figures are estimates, not from a seed.
+
+What a controller commands: ``belt_speed`` [m/s, belt surface towards −x, 0–3.6 m/s], the speed
+set-point of the treadmill's drive (:class:`BeltDrive`, a device: the plant). The belt motor and its
+speed loop are the model's velocity actuator ``belt`` (owned by the drive and the engine's
+``Treadmill`` device, never offered to a controller); ``belt_speed`` itself is a command register (a
+MuJoCo actuator with zero gain: it puts no force anywhere) that the drive reads. On a new set-point the
+drive ramps its speed reference linearly to it over its command interval (``interval``, the protocol's
+sample period: the seed's 100 Hz) and holds it there; a controller that sends its profile one interval
+ahead therefore gives the belt that profile, linear between the samples. The rig has no sensors of
+its own: the plate is read by the experiment's probes.
 """
 
 from __future__ import annotations
@@ -21,6 +31,7 @@ import math
 import mujoco
 
 from leg_testbench.rig import Param, RigDefinition
+from leg_testbench.perturbation import V_MAX, V_MIN
 
 LOAD_HALF_SIZE = (0.1, 0.1, 0.1)  # m, box half-sizes (estimate)
 FOOT_RADIUS = 0.02  # m
@@ -32,7 +43,66 @@ PARAMS = (
 )
 
 
+BELT = "belt"
+SETPOINT = "belt_speed"  # the command register of the belt drive [m/s]
+
+
+def add_setpoint(spec: mujoco.MjSpec) -> None:
+    """The ``belt_speed`` command register: an actuator on the belt slide with zero gain and bias (no force),
+    its ctrl limited to the seed's 0–3.6 m/s; :class:`BeltDrive` reads it."""
+    act = spec.add_actuator(name=SETPOINT, target=BELT, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+    act.gainprm[0] = 0.0
+    act.biastype = mujoco.mjtBias.mjBIAS_NONE
+    act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
+    act.ctrlrange = [V_MIN, V_MAX]
+
+
+class BeltDrive:
+    """The treadmill's drive (a device): turns the ``belt_speed`` set-point into the belt motor's speed
+    command (the velocity actuator ``belt``, ctrl = −speed). On a new set-point it ramps its speed
+    reference linearly from where it is to the set-point over ``interval`` [s] (at most ``max_accel``
+    [m/s²]; default unlimited, as the motor's force) and then holds it. It starts at the speed the
+    belt runs at when it is reset (the engine's ``Treadmill`` sets that), with that speed as its
+    set-point. The set-point is clipped to the register's range."""
+
+    def __init__(self, interval: float, max_accel: float = math.inf):
+        if not interval > 0:
+            raise ValueError(f"belt drive interval must be > 0, got {interval}")
+        self.interval, self.max_accel = float(interval), float(max_accel)
+
+    def owned_actuators(self, model: mujoco.MjModel) -> tuple[int, ...]:
+        return (model.actuator(BELT).id,)
+
+    def reset(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        reg = model.actuator(SETPOINT)
+        self._reg, self._act = reg.id, model.actuator(BELT).id
+        self._lo, self._hi = (float(x) for x in model.actuator_ctrlrange[reg.id])
+        self._dof = int(model.joint(BELT).dofadr[0])
+        self.speed = -float(data.qvel[self._dof])  # the speed reference [m/s]
+        self.target, self.rate = self.speed, 0.0
+        data.ctrl[self._reg] = self.speed
+        data.ctrl[self._act] = -self.speed
+        self._t = float(data.time)
+
+    def control(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        t = data.time
+        target = min(max(float(data.ctrl[self._reg]), self._lo), self._hi)
+        if target != self.target:
+            self.target = target
+            rate = (target - self.speed) / self.interval
+            self.rate = min(max(rate, -self.max_accel), self.max_accel)
+        if self.rate:
+            speed = self.speed + self.rate * (t - self._t)
+            if (self.rate > 0.0) == (speed >= target):
+                speed, self.rate = target, 0.0
+            self.speed = speed
+        self._t = t
+        data.ctrl[self._act] = -self.speed
+
+
 def edit_spec(spec: mujoco.MjSpec, p: Mapping[str, Any]) -> None:
+    add_setpoint(spec)
     mass = float(p["load_kg"])
     if mass <= 0:
         return
@@ -62,4 +132,5 @@ RIG = RigDefinition(
     edit_spec=edit_spec,
     control_period=0.01,
     bench_experiment="treadmill-compensation",
+    actuator_units={"belt_speed": "m/s"},  # a speed set-point register (the BeltDrive device acts on it)
 )

@@ -1,0 +1,62 @@
+"""The ankle virtual muscles (SOL, TA, GAS; no reflexes) in the Indego's knee motor (seed 002 §5.1): the knee
+behaves as an ankle on a dynamometer.
+
+Pure law (no MuJoCo, no I/O). The virtual ankle angle is the exo knee encoder's flexion ``knee_angle``
+minus :data:`KNEE_NEUTRAL` (45°), dorsiflexion ↔ flexion; the VMR muscles (the shared
+``vmr_leg_muscles`` set) get q = (hip 0°, knee 45°, that ankle angle), as the seed's simulations, and
+their ankle torque (× ``torque_scale``) is the knee motor's command ``exo_knee`` [N m]; ``exo_hip`` is
+0. The excitations are the protocol's: ``reference/u_pf`` drives SOL and GAS, ``reference/u_df`` TA.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from leg_testbench.control import RigIO
+from leg_testbench.muscles import VMRMuscles, vmr_leg_muscles
+
+KNEE_NEUTRAL = math.radians(45.0)  # exo knee flexion that is the virtual ankle's 0° (estimate)
+VMR_HIP, VMR_KNEE = 0.0, math.radians(45.0)  # the virtual leg's hip and knee (seed §5.1)
+SENSORS = ("knee_angle", "reference/u_pf", "reference/u_df")  # what it reads
+ACTUATORS = ("exo_hip", "exo_knee")
+
+
+class IndegoVirtualAnkle:
+    """The Indego knee motor running the ankle virtual muscles (no reflexes, seed §5.1): exo knee encoder
+    -> virtual ankle angle -> VMR muscles (SOL, TA, GAS) with the protocol's excitations -> knee torque.
+    ``motor_on`` False commands zero (the muscles still run, as signals)."""
+
+    def __init__(self, period: float = 1e-3, substeps: int = 5, torque_scale: float = 1.0, motor_on: bool = True):
+        self.period, self.substeps = period, int(substeps)
+        self.scale, self.motor_on = float(torque_scale), bool(motor_on)
+        self.params = vmr_leg_muscles(("SOL", "TA", "GAS"))
+        self.muscles = VMRMuscles(self.params)
+        self.u = np.zeros(3)
+        self.q = np.array([VMR_HIP, VMR_KNEE, 0.0])
+        self._sig = {"torque_command": 0.0, "virtual_ankle": 0.0, "u_pf": 0.0, "u_df": 0.0,
+                     "force_SOL": 0.0, "force_TA": 0.0, "force_GAS": 0.0}
+        self._cmd = {"exo_hip": 0.0, "exo_knee": 0.0}
+        self._started = False
+
+    def reset(self, io: RigIO) -> None:
+        self._started = False
+
+    def step(self, t: float, y) -> Mapping[str, float]:
+        self.q[2] = y["knee_angle"] - KNEE_NEUTRAL
+        u_pf, u_df = y["reference/u_pf"], y["reference/u_df"]
+        self.u[0], self.u[1], self.u[2] = u_pf, u_df, u_pf  # SOL, TA, GAS
+        if not self._started:
+            self.muscles.reset(self.q, activation=0.0)
+            self._started = True
+        tau = float(self.muscles.step(self.q, self.u, self.period, self.substeps)[2]) * self.scale
+        self._cmd["exo_knee"] = tau if self.motor_on else 0.0
+        s = self._sig
+        s["torque_command"], s["virtual_ankle"], s["u_pf"], s["u_df"] = tau, self.q[2], u_pf, u_df
+        s["force_SOL"], s["force_TA"], s["force_GAS"] = (float(f) for f in self.muscles.force)
+        return self._cmd
+
+    def signals(self) -> Mapping[str, float]:
+        return self._sig
