@@ -20,8 +20,9 @@ MAIN = {
     "int2bot-squat": ({}, 1.0),
     "hip-robot-tracking": ({"calibrate_centre": False}, 1.0),
     "running-foot-shoe-test": ({}, 0.8),
-    "indego-walk": ({}, 1.0),
-    "treadmill-compensation": ({}, 2.0),
+    "indego-walk": ({"settle_s": 0.5}, 1.0),  # the metrics' windows start after settle_s
+    # simulated belt (the default reads ../shared's measured files when present)
+    "treadmill-compensation": ({"mode": "sim", "fit": "equation_error"}, 2.0),
     "coman-walk": ({}, 1.0),
     "gh2010-walker": ({}, 0.6),
 }
