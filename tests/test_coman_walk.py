@@ -255,18 +255,23 @@ def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral():
 
 def test_bump_set_clears_bumps_that_stop_the_shipped_set():
     """Seed §III-D: bumps under the swing foot force foot clearance. With bumps growing 0 -> 2 cm over
-    20 s (1 mm/s), the shipped set trips on one of about 1 cm (seed 0: at 9.4 s), while the set from the
-    bump campaign (models/coman/coman_walk_params_bumps.json) is still walking over 1.2 cm bumps at 12 s."""
+    20 s (1 mm/s), the shipped set trips before they reach 1.8 cm on every seed (mujoco 4.1, seeds 0-2:
+    15.2, 16.4, 10.6 mm; with the start perturbed by 1e-9: 5.0, 13.9, 10.6 mm), while the set from the bump campaign (models/coman/coman_walk_params_bumps.json)
+    walks the whole 20 s on every seed, onto 2 cm bumps. Stated over seeds: one trajectory's fall time
+    moves with floating-point order."""
     from leg_testbench.experiments.coman.walk import MODELS
 
     reached = {}
     for name in ("coman_walk_params.json", "coman_walk_params_bumps.json"):
         params = json.loads((MODELS / "coman" / name).read_text())["params"]
-        pr = prepare(WALK, {**params, "bump_height_m": 0.02, "bump_ramp_s": 20.0}, 0, 12.0)
-        m = pr.metrics(pr.runner().run(12.0, pr.setup.initial_qpos))
-        reached[name] = (m["fell"], m["bump_height_reached_m"])
-    assert reached["coman_walk_params.json"][0] and reached["coman_walk_params.json"][1] < 0.012
-    assert reached["coman_walk_params_bumps.json"] == (False, pytest.approx(0.012, abs=1e-4))
+        for seed in (0, 1, 2):
+            pr = prepare(WALK, {**params, "bump_height_m": 0.02, "bump_ramp_s": 20.0}, seed, 20.0)
+            m = pr.metrics(pr.runner().run(20.0, pr.setup.initial_qpos))
+            reached[name, seed] = (m["fell"], m["bump_height_reached_m"])
+    for seed in (0, 1, 2):
+        fell, height = reached["coman_walk_params.json", seed]
+        assert fell and height < 0.018, (seed, height)
+        assert reached["coman_walk_params_bumps.json", seed] == (False, pytest.approx(0.02, abs=1e-4)), seed
 
 
 class _ZeroLegs:
