@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -60,7 +61,7 @@ def run(experiment, *, controller=None, duration: float | None = None, seed: int
     slot -> either; None runs the shipped controllers. ``overrides``: parameter -> value, as
     ``--set``. ``out``: a directory for summary.json, recordings and plots (None: nothing written).
     """
-    from .experiment import run_experiment
+    from .experiment import json_default, run_experiment
 
     exp = _experiment(experiment)
     main = main_slot_name(exp)
@@ -68,10 +69,12 @@ def run(experiment, *, controller=None, duration: float | None = None, seed: int
                              seed=seed, duration=duration, rerun=rerun, mcap=mcap,
                              controllers=controller_spec.as_assignments(controller, main), keep_result=True)
     result = summary.pop("result")
+    # plain Python numbers, as summary.json holds them (numpy scalars -> float/int)
+    metrics = json.loads(json.dumps(summary["metrics"], default=json_default))
     trace = {"time": result.trace.t}
     trace.update({name: result.trace.values[:, i] for i, name in enumerate(result.trace.names)})
     return RunSummary(summary["experiment"], summary["rig"], summary["controller"], summary["status"], seed,
-                      summary["sim_time_s"], summary["wall_time_s"], summary["metrics"], summary["config"], trace,
+                      summary["sim_time_s"], summary["wall_time_s"], metrics, summary["config"], trace,
                       summary.get("message", ""), Path(out) if out is not None else None)
 
 

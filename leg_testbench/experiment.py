@@ -308,13 +308,13 @@ def run_experiment(experiment: Experiment, *, out_dir: Path | None, overrides: M
             files = [p.name for p in experiment.plots(run, out_dir)]
         summary["files"] = sorted(files + [p.name for p in (recorder.paths.values() if recorder else [])]
                                   + ["summary.json"])
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default) + "\n")
     if keep_result:
         summary["result"] = result
     return summary
 
 
-def _json_default(value: Any) -> Any:
+def json_default(value: Any) -> Any:
     import numpy as np
 
     if isinstance(value, (np.floating, np.integer, np.bool_)):

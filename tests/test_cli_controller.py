@@ -135,3 +135,17 @@ def test_compare_two_controllers_on_two_seeds_writes_compare_json(user_dir, tmp_
     assert (out / "compare.png").stat().st_size > 10_000
     table = capsys.readouterr().out
     assert "2/2 ok" in table and "n=2" in table
+
+
+def test_the_python_api_gives_exactly_the_metrics_of_the_command_line(user_dir, tmp_path):
+    import leg_testbench as lt
+
+    args = ["--duration", "1.5", "--seed", "4", "--set", "frequency_hz=0.7", "--no-rerun", "--no-mcap", "--quiet"]
+    assert main(["run", "int2bot-squat", *args, "--controller", f"{user_dir}/mine.py:zeros", "--out", str(tmp_path / "a")]) == 0
+    assert main(["run", "int2bot-squat", *args, "--out", str(tmp_path / "b")]) == 0
+    for out, controller in (("a", f"{user_dir}/mine.py:zeros"), ("b", None)):
+        cli_summary = json.loads((tmp_path / out / "summary.json").read_text())
+        api = lt.run("int2bot-squat", controller=controller, duration=1.5, seed=4, overrides={"frequency_hz": 0.7})
+        assert json.dumps(api.metrics, sort_keys=True) == json.dumps(cli_summary["metrics"], sort_keys=True)
+        assert api.controller == cli_summary["controller"]
+    assert api.out is None

@@ -9,11 +9,14 @@ import textwrap
 import numpy as np
 import pytest
 
+from mcap.reader import make_reader
+
 import leg_testbench as lt
 from leg_testbench.control import SignalFrame
 from leg_testbench.experiment import prepare
 from leg_testbench.registry import get_experiment
 from leg_testbench.slots import SlotBank
+from test_record import rrd_verify
 
 # each rig's main experiment, with settings that keep a test short
 MAIN = {
@@ -164,7 +167,13 @@ def test_a_controller_that_raises_stops_the_run_as_a_controller_error(name, tmp_
             inner.step = failing
             return inner
     '''))
-    s = lt.run(name, controller=f"{path}:Faulty", duration=duration, overrides=overrides, seed=0)
+    out = tmp_path / "run"
+    s = lt.run(name, controller=f"{path}:Faulty", duration=duration, overrides=overrides, seed=0, out=out)
     assert s.status == "controller_error"
     assert "my controller divided by zero" in s.message and "ZeroDivisionError" in s.message
     assert s.trace["time"].size and s.trace["time"][-1] < 0.05 + 0.01
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "controller_error" and summary["message"] == s.message
+    assert rrd_verify(out / "recording.rrd") == 0
+    with open(out / "recording.mcap", "rb") as f:
+        assert any(True for _ in make_reader(f).iter_messages())
