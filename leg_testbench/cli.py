@@ -303,6 +303,9 @@ def main(argv: list[str] | None = None) -> int:
     except BadInput as exc:
         print(f"leg-testbench: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # output piped into head, less, ...: stop quietly
+        sys.stderr.close()
+        return EXIT_OK
 
 
 if __name__ == "__main__":
