@@ -220,15 +220,14 @@ def prepare(experiment: Experiment, overrides: Mapping[str, Any] | None = None, 
                            f"declared {[i.name for i in declared]}")
     devices = rig.devices + tuple(setup.devices)
     full_params = {**rig.params, **params}
+    periods = {s.name: float(s.period or rig.definition.control_period) for s in slots}
+    # sensor infos do not depend on the period; the suite is rebuilt below if the controllers' differs
+    sensors = SensorSuite(rig.model, rig.sensor_specs, min(periods.values()), seed=seed)
+    io = rig_io(rig, sensors, inputs, devices)
+    check_slots(experiment, slots, io)
     built: dict[str, Controller] = {}
-    sensors = None
     for slot in slots:
-        period = float(slot.period or rig.definition.control_period)
-        if sensors is None:  # infos do not depend on the period; rebuilt below for the real one
-            sensors = SensorSuite(rig.model, rig.sensor_specs, period, seed=seed)
-            io = rig_io(rig, sensors, inputs, devices)
-            check_slots(experiment, slots, io)
-        ctx = ControllerContext(slot.name, slot_io(io, slot), full_params, seed, period, factories[slot.name])
+        ctx = ControllerContext(slot.name, slot_io(io, slot), full_params, seed, periods[slot.name], factories[slot.name])
         built[slot.name] = controller_spec.build(chosen.get(slot.name), ctx)
     controller = (built[slots[0].name] if len(slots) == 1 and slots[0].sensors is None and slots[0].actuators is None
                   else SlotBank(slots, [built[s.name] for s in slots], io))
