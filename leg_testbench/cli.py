@@ -36,6 +36,12 @@ def _load_params(path: str) -> dict[str, Any]:
         values = json.loads(file.read_text())
     except FileNotFoundError:
         raise BadInput(f"--params: file not found: {file}") from None
+    except IsADirectoryError:
+        raise BadInput(f"--params: {file} is a directory, not a JSON file") from None
+    except UnicodeDecodeError:
+        raise BadInput(f"--params: {file} is not a text (JSON) file") from None
+    except PermissionError:
+        raise BadInput(f"--params: {file} is not readable") from None
     except json.JSONDecodeError as exc:
         raise BadInput(f"--params: {file} is not valid JSON ({exc.msg}, line {exc.lineno})") from None
     if isinstance(values, dict) and isinstance(values.get("params"), dict):
@@ -90,7 +96,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     show_progress = not args.quiet and sys.stderr.isatty()
     summary = run_experiment(experiment, out_dir=out_dir, overrides=overrides, seed=args.seed,
                              duration=args.duration, rerun=not args.no_rerun, mcap=not args.no_mcap,
-                             progress=show_progress, controllers=controllers)
+                             progress=show_progress, controllers=controllers, unique_out=not args.out)
+    out_dir = Path(summary["out_dir"])
     if not args.quiet:
         print(f"{experiment.name}: {summary['status']}  sim {summary['sim_time_s']:.2f} s in "
               f"{summary['wall_time_s']:.2f} s (x{summary['realtime_factor']:.1f} real time) -> {out_dir}")
@@ -99,6 +106,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                 print(f"  {key} = ({len(value)} entries in summary.json)")
             else:
                 print(f"  {key} = {value:.4g}" if isinstance(value, float) else f"  {key} = {value}")
+    if summary["status"] == "interrupted":
+        print(f"leg-testbench: {summary['message']}; summary.json and the recordings so far are in {out_dir}",
+              file=sys.stderr)
+        return 128 + _signals.received
     if summary["status"] != "ok":
         print(f"leg-testbench: simulation failed: {summary.get('message', summary['status'])}", file=sys.stderr)
         return EXIT_FAILED
@@ -296,10 +307,49 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Signals:
+    """SIGINT and SIGTERM become an exception at the next Python line, so a run stops the way a
+    failure does (recordings closed, summary.json written) instead of dying mid-write."""
+
+    received = 0
+
+    def __enter__(self):
+        import signal
+
+        self._previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+        for s in self._previous:
+            signal.signal(s, self._raise)
+        return self
+
+    def _raise(self, signum, frame):
+        from .errors import Interrupted
+
+        _Signals.received = signum
+        raise Interrupted(signum)
+
+    def __exit__(self, *exc):
+        import signal
+
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        return False
+
+
+_signals = _Signals
+
+
 def main(argv: list[str] | None = None) -> int:
+    from .errors import Interrupted
+
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        with _Signals():
+            return args.func(args)
+    except Interrupted as stop:  # before or after the simulation (setup, plots): nothing to keep
+        import signal
+
+        print(f"leg-testbench: interrupted by {signal.Signals(stop.signum).name}", file=sys.stderr)
+        return 128 + stop.signum
     except BadInput as exc:
         print(f"leg-testbench: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

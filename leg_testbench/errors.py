@@ -22,3 +22,12 @@ class ControllerFault(SimulationFailed):
 
     def __init__(self, message: str):
         super().__init__("controller_error", message)
+
+
+class Interrupted(BaseException):
+    """SIGTERM (or SIGINT) arrived: a run ends like a failure, with status ``interrupted``
+    (the command line exits 128 + the signal's number)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum

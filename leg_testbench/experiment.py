@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -253,19 +254,19 @@ def versions() -> dict[str, str]:
 def run_experiment(experiment: Experiment, *, out_dir: Path | None, overrides: Mapping[str, Any] | None = None,
                    seed: int = 0, duration: float | None = None, rerun: bool = True, mcap: bool = True,
                    progress: bool = False, plots: bool = True, controllers: Mapping[str, Any] | None = None,
-                   keep_result: bool = False) -> dict[str, Any]:
+                   keep_result: bool = False, unique_out: bool = False) -> dict[str, Any]:
     """Run one experiment; returns the summary, also written as summary.json into out_dir (with the
-    recordings and plots). ``out_dir=None`` writes nothing. ``keep_result`` adds the RunResult
-    under the key ``"result"`` (not JSON; for the Python API)."""
+    recordings and plots). ``out_dir=None`` writes nothing; ``unique_out`` takes the first of
+    out_dir, out_dir-2, out_dir-3, ... that this process creates itself (default directories).
+    ``keep_result`` adds the RunResult under the key ``"result"`` (not JSON; for the Python API)."""
     from .record import Recorder
 
-    if duration is not None and not duration > 0:
-        raise BadInput(f"--duration must be > 0, got {duration}")
+    check_run_inputs(duration, seed)
     prepared = prepare(experiment, overrides, seed, duration, controllers=controllers)
     duration = prepared.params["duration_s"]
+    check_trace_memory(prepared, duration)
     if out_dir is not None:
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
+        out_dir = claim_out_dir(Path(out_dir), unique=unique_out)
     else:
         rerun = mcap = plots = False
     recorder = Recorder(out_dir, rerun=rerun, mcap=mcap, name=f"leg_testbench-{experiment.name}") if (rerun or mcap) else None
@@ -284,7 +285,8 @@ def run_experiment(experiment: Experiment, *, out_dir: Path | None, overrides: M
                              controllers=controllers)
         baseline = comparison.runner().run(duration, comparison.setup.initial_qpos)
     run = prepared.context(result, baseline)
-    metrics = experiment.metrics(run) if result.trace.t.size and result.status != "controller_error" else {}
+    scored = result.trace.t.size and result.status not in ("controller_error", "interrupted")
+    metrics = experiment.metrics(run) if scored else {}
     metrics = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in metrics.items()}
     summary = {
         "experiment": experiment.name,
@@ -303,14 +305,70 @@ def run_experiment(experiment: Experiment, *, out_dir: Path | None, overrides: M
         summary["message"] = result.message
     if out_dir is not None:
         files = []
-        if plots and result.trace.t.size and result.status != "controller_error":
+        if plots and scored:
             files = [p.name for p in experiment.plots(run, out_dir)]
         summary["files"] = sorted(files + [p.name for p in (recorder.paths.values() if recorder else [])]
                                   + ["summary.json"])
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default) + "\n")
+    if out_dir is not None:
+        summary["out_dir"] = str(out_dir)
     if keep_result:
         summary["result"] = result
     return summary
+
+
+MAX_TRACE_FRACTION = 0.5  # of this machine's memory that one run's control-rate trace may take
+
+
+def check_run_inputs(duration: float | None, seed: int) -> None:
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise BadInput(f"--duration must be a finite number of seconds > 0, got {duration}")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise BadInput(f"--seed must be a non-negative integer, got {seed}")
+
+
+def check_trace_memory(prepared: Prepared, duration: float) -> None:
+    """Refuse a run whose trace (one row per control tick) cannot fit in memory."""
+    rows = duration / float(prepared.controller.period)
+    columns = (len(prepared.sensors.names) + sum(len(s.infos) for s in prepared.setup.inputs)
+               + prepared.rig.model.nu + prepared.rig.model.njnt
+               + sum(len(p.names) for p in prepared.setup.probes))
+    need = rows * columns * 8.0
+    try:
+        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        have = 8 * 2**30
+    if need > MAX_TRACE_FRACTION * have:
+        raise BadInput(f"--duration {duration:g} s would need {need / 2**30:.3g} GiB for the control-rate trace "
+                       f"({rows:.3g} ticks x {columns} columns); this machine has {have / 2**30:.3g} GiB")
+
+
+def claim_out_dir(path: Path, unique: bool = False) -> Path:
+    """Create the run's directory; with ``unique``, one that no other run has (path, path-2, ...)."""
+    try:
+        if not unique:
+            path.mkdir(parents=True, exist_ok=True)
+            probe = path / f".write-test-{os.getpid()}"
+            probe.touch()  # a read-only directory (or file system) is bad input now, not a failure later
+            probe.unlink()
+            return path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        for k in range(1, 10_000):
+            candidate = path if k == 1 else path.with_name(f"{path.name}-{k}")
+            try:
+                candidate.mkdir()  # exclusive: fails if another run made it first
+                return candidate
+            except FileExistsError:
+                continue
+        raise BadInput(f"no free output directory next to {path}")
+    except FileExistsError:
+        raise BadInput(f"--out {path}: exists and is not a directory") from None
+    except NotADirectoryError:
+        raise BadInput(f"--out {path}: a parent is not a directory") from None
+    except PermissionError:
+        raise BadInput(f"--out {path}: not writable") from None
+    except OSError as exc:  # a read-only file system, ...
+        raise BadInput(f"--out {path}: cannot write there ({exc.strerror})") from None
 
 
 def json_default(value: Any) -> Any:

@@ -21,7 +21,7 @@ import numpy as np
 
 from .actuators import DriveLimits
 from .control import Controller, RigIO, SignalFrame, SignalInfo
-from .errors import ControllerFault, SimulationFailed
+from .errors import ControllerFault, Interrupted, SimulationFailed
 from .rig import Rig
 from .sensing import SensorSuite
 from .slots import command_problem
@@ -342,6 +342,11 @@ class Runner:
                     self.progress(data.time)
         except SimulationFailed as failure:
             status, message = failure.status, str(failure)
+        except (KeyboardInterrupt, Interrupted) as stop:
+            import signal as _signal
+
+            which = _signal.Signals(stop.signum).name if isinstance(stop, Interrupted) else "SIGINT"
+            status, message = "interrupted", f"interrupted by {which} at t={data.time:.4f} s"
         finally:
             self._active = False
             mujoco.set_mjcb_control(previous)

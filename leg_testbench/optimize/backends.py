@@ -114,7 +114,7 @@ class LocalBackend:
         self.spec, self.workers, self.task = spec, int(workers), task
         # fork: workers start in milliseconds and inherit the imported modules.
         context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-        self.pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+        self.pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context, initializer=_worker_signals)
 
     def run(self, tasks: Sequence[tuple[int, Mapping[str, float]]]) -> Iterator[Evaluation]:
         pending = {self.pool.submit(self.task, self.spec, index, params) for index, params in tasks}
@@ -125,6 +125,15 @@ class LocalBackend:
 
     def close(self) -> None:
         self.pool.shutdown(cancel_futures=True)
+
+
+def _worker_signals() -> None:
+    """A forked worker keeps the driver's handlers: give SIGTERM back its default (the driver ends its
+    workers) and ignore SIGINT (Ctrl-C reaches the whole process group; the driver stops the pool)."""
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def require_ray():

@@ -1,0 +1,80 @@
+"""A run stopped by SIGTERM or SIGINT ends as a failure does: recordings closed and verifying,
+summary.json with status "interrupted", exit 128 + the signal, no traceback. Bad run inputs are
+bad input (exit 2, one line), and default output directories are never shared."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from mcap.reader import make_reader
+
+from leg_testbench.cli import main
+from leg_testbench.experiment import claim_out_dir
+from test_record import rrd_verify
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_ends_the_run_with_readable_recordings_and_a_summary(signum, tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "leg_testbench", "run", "int2bot-squat", "--duration", "600",
+                             "--out", str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not (out / "recording.mcap").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(1.5)  # well inside the simulation loop
+    proc.send_signal(signum)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signum
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and signal.Signals(signum).name in summary["message"]
+    assert 0 < summary["sim_time_s"] < 600
+    assert rrd_verify(out / "recording.rrd") == 0
+    with open(out / "recording.mcap", "rb") as f:
+        times = [m.log_time for _, _, m in make_reader(f).iter_messages()]
+    # the recording reaches to within a recorder batch of where the run stopped
+    assert max(times) / 1e9 > summary["sim_time_s"] - 1.0
+
+
+def test_default_directories_are_claimed_exclusively(tmp_path):
+    base = tmp_path / "runs" / "int2bot-squat-20261217-120000"
+    first, second = claim_out_dir(base, unique=True), claim_out_dir(base, unique=True)
+    assert first == base and second == base.with_name(base.name + "-2")
+    assert first.is_dir() and second.is_dir()
+
+
+def test_two_runs_without_out_started_together_get_two_directories(tmp_path):
+    cmd = [sys.executable, "-m", "leg_testbench", "run", "int2bot-squat", "--duration", "0.3", "--quiet"]
+    procs = [subprocess.Popen(cmd, cwd=tmp_path) for _ in range(2)]
+    assert [p.wait(timeout=120) for p in procs] == [0, 0]
+    dirs = sorted((tmp_path / "runs").iterdir())
+    assert len(dirs) == 2
+    for d in dirs:
+        assert rrd_verify(d / "recording.rrd") == 0
+        assert json.loads((d / "summary.json").read_text())["status"] == "ok"
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--duration", "inf"], "finite number of seconds"),
+    (["--duration", "1e9"], "GiB for the control-rate trace"),
+    (["--seed", "-1"], "non-negative integer"),
+    (["--params", "{tmp}"], "is a directory"),
+    (["--params", "{binary}"], "not a text (JSON) file"),
+    (["--out", "{file}"], "exists and is not a directory"),
+])
+def test_bad_run_inputs_exit_2_with_one_line(args, needle, tmp_path, capsys):
+    binary = tmp_path / "blob.bin"
+    binary.write_bytes(bytes(range(256)))
+    file = tmp_path / "a_file"
+    file.write_text("x")
+    args = [a.format(tmp=tmp_path, binary=binary, file=file) for a in args]
+    out = ["--out", str(tmp_path / "out")] if "--out" not in args else []
+    code = main(["run", "int2bot-squat", *args, *out, "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and needle in err, err
+    assert not (tmp_path / "out").exists()
