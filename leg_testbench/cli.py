@@ -164,6 +164,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_optimize(args: argparse.Namespace) -> int:
     from .optimize.backends import require_ray
+    from .optimize.base import FAILED_COST
     from .optimize.campaign import Campaign
 
     if args.backend == "ray":
@@ -187,6 +188,10 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         campaign = Campaign.create(out_dir, config)
     best = campaign.run(workers=args.workers, backend=args.backend, address=args.address,
                         progress=not args.quiet and sys.stderr.isatty())
+    if not best["params"] or not best["cost"] < FAILED_COST:
+        print(f"leg-testbench: no evaluation of the campaign succeeded ({campaign.failure_summary()}); "
+              f"see {campaign.out_dir / 'evaluations.jsonl'}", file=sys.stderr)
+        return EXIT_FAILED
     if not args.quiet:
         print(f"best {best['cost_metric']} = {best['cost']:.6g} after {best['generation']} generations -> "
               f"{campaign.out_dir / 'best.json'}")

@@ -5,19 +5,23 @@ A campaign directory holds:
 - ``evaluations.jsonl`` — every finished evaluation, appended as it completes (params, cost,
   status, message): the record of failures too, and what a resume reuses;
 - ``history.jsonl`` — one line per generation (candidates, costs, best so far, timing);
-- ``checkpoint.pkl`` — the optimiser after the last completed generation;
+- ``checkpoint.json`` — how many generations are complete, for a person or a script. No optimiser object is ever stored
+  (a pickle would run whatever code a crafted file holds): a resume builds the optimiser from
+  ``campaign.json`` and replays the completed generations of ``history.jsonl`` through ask/tell,
+  checking that every replayed generation asks for the recorded candidates. Every optimiser draws
+  from one seeded generator, so the replayed one is the one that was running;
 - ``best.json`` — the best parameters, in the form ``leg-testbench run --params`` takes;
 - ``convergence.png`` — best and population costs per generation.
 
-A killed campaign resumes from the checkpoint; evaluations of the unfinished generation that
+A killed campaign resumes from its history; evaluations of the unfinished generation that
 were already written are not run again, so the resumed campaign ends exactly where an
-uninterrupted one would.
+uninterrupted one would. A line cut by a kill at the end of a JSONL file is dropped (with a
+warning) before anything is appended.
 """
 
 from __future__ import annotations
 
 import json
-import pickle
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -66,18 +70,22 @@ def campaign_config(experiment, *, optimizer: str, population: int | None, gener
     from ..registry import get_rig
 
     from ..experiment import SCENE_PARAM, split_overrides
+    from ..rig import resolve_params
 
     if not experiment.tunable or not experiment.cost_metric:
         raise BadInput(f"experiment {experiment.name!r} declares no tunable parameters or cost metric")
     if generations < 1:
         raise BadInput(f"--generations must be at least 1, got {generations}")
-    if duration is not None and not duration > 0:
-        raise BadInput(f"--duration must be > 0, got {duration}")
+    if duration is not None and not (np.isfinite(duration) and duration > 0):
+        raise BadInput(f"--duration must be a finite number of seconds > 0, got {duration}")
     if timeout is not None and not timeout > 0:
         raise BadInput(f"--timeout must be > 0, got {timeout}")
     fixed = dict(fixed or {})
     rig_def = get_rig(experiment.rig)
-    split_overrides(experiment, rig_def, fixed)  # unknown keys are bad input now, not in a worker
+    # unknown keys and bad values are bad input now, not a failure in every worker
+    exp_fixed, rig_fixed = split_overrides(experiment, rig_def, fixed)
+    resolve_params(experiment.params + (SCENE_PARAM,), exp_fixed, what=f"{experiment.name} experiment")
+    resolve_params(rig_def.params, rig_fixed, what=f"{rig_def.name} rig")
     defaults = {p.name: p.default for p in (*rig_def.params, *experiment.params, SCENE_PARAM)}
     initial = {}
     for name in experiment.tunable:
@@ -119,24 +127,46 @@ class Campaign:
     @classmethod
     def resume(cls, out_dir: Path) -> "Campaign":
         out_dir = Path(out_dir)
+        path = out_dir / "campaign.json"
         try:
-            config = CampaignConfig(**json.loads((out_dir / "campaign.json").read_text()))
-        except FileNotFoundError:
-            raise BadInput(f"--resume {out_dir}: no campaign.json there") from None
-        config.bounds = {k: tuple(v) for k, v in config.bounds.items()}
-        checkpoint = out_dir / "checkpoint.pkl"
-        if checkpoint.exists():
-            optimizer = pickle.loads(checkpoint.read_bytes())
-        else:  # killed during the first generation: start the same optimiser again
+            config = CampaignConfig(**json.loads(path.read_text()))
+            config.bounds = {k: (float(v[0]), float(v[1])) for k, v in config.bounds.items()}
             space = config.space()
             optimizer = make_optimizer(config.optimizer, space, config.population, seed=config.seed,
                                        x0=space.from_dict(config.initial), **config.options)
+        except FileNotFoundError:
+            raise BadInput(f"--resume {out_dir}: no campaign.json there") from None
+        except BadInput:
+            raise
+        except (ValueError, TypeError, KeyError, AttributeError, IndexError, UnicodeDecodeError) as exc:
+            raise BadInput(f"--resume {out_dir}: {path} is not a campaign file of this program "
+                           f"({type(exc).__name__}: {exc})") from None
+        for name in ("evaluations.jsonl", "history.jsonl"):
+            repair_jsonl(out_dir / name)
         campaign = cls(out_dir, config, optimizer)
+        _checkpoint_generations(out_dir)  # a corrupt or foreign checkpoint is bad input
+        campaign._replay(_read_jsonl(out_dir / "history.jsonl"))
         base_fixed = config.spec().fixed
         for line in _read_jsonl(out_dir / "evaluations.jsonl"):
             overrides = campaign._overrides(int(line["generation"]), base_fixed)
             campaign._done[_key(line["params"], overrides)] = float(line["cost"])
         return campaign
+
+    def _replay(self, history: list[dict]) -> None:
+        """Bring a new optimiser to where the campaign was: ask, check, tell each recorded generation
+        (history.jsonl is the record; a generation whose line was written is complete)."""
+        path = self.out_dir / "history.jsonl"
+        for k, line in enumerate(history):
+            try:
+                recorded = np.array([self.space.from_dict(c) for c in line["candidates"]], dtype=float)
+                costs = np.array(line["costs"], dtype=float)
+            except (KeyError, TypeError, ValueError) as exc:
+                raise BadInput(f"--resume: {path} line {k + 1} is not a generation record ({exc})") from None
+            x = self.optimizer.ask()
+            if x.shape != recorded.shape or not np.array_equal(x, recorded):
+                raise BadInput(f"--resume: {path} generation {k} does not match this campaign's optimiser "
+                               f"(another campaign's file, or edited)")
+            self.optimizer.tell(x, costs)
 
     def _overrides(self, generation: int, fixed: Mapping[str, Any]) -> dict[str, Any]:
         """The fixed parameters an experiment varies with the generation (seed 001 §III-D: bumps rising
@@ -207,15 +237,26 @@ class Campaign:
             "evals_per_s": fresh / wall if wall > 0 else None,
         }
         _append(self.out_dir / "history.jsonl", line)
-        # Checkpoint after the history line, so a resume never repeats a generation's record.
-        tmp = self.out_dir / "checkpoint.pkl.tmp"
-        tmp.write_bytes(pickle.dumps(opt))
-        tmp.replace(self.out_dir / "checkpoint.pkl")
+        # The checkpoint follows the history line: a resume replays exactly the generations it counts.
+        tmp = self.out_dir / "checkpoint.json.tmp"
+        tmp.write_text(json.dumps({"generations": opt.generation, "replay": "history.jsonl"}) + "\n")
+        tmp.replace(self.out_dir / "checkpoint.json")
         self._write_best()
         if bar is not None:
             bar.set_postfix(best=f"{opt.best_cost:.4g}", mean=f"{line['mean_cost'] or float('nan'):.4g}",
                             evals_s=f"{line['evals_per_s'] or 0:.2f}")
             bar.update(1)
+
+    def failure_summary(self) -> str:
+        """How the evaluations failed: their statuses counted, and the first message."""
+        records = _read_jsonl(self.out_dir / "evaluations.jsonl")
+        failed = [r for r in records if r.get("cost", FAILED_COST) >= FAILED_COST]
+        counts: dict[str, int] = {}
+        for r in failed:
+            counts[r.get("status", "?")] = counts.get(r.get("status", "?"), 0) + 1
+        first = next((r.get("message") for r in failed if r.get("message")), "")
+        told = ", ".join(f"{n} {status}" for status, n in sorted(counts.items())) or "no evaluations"
+        return f"{told}; first: {first}" if first else told
 
     def _write_best(self) -> None:
         best = self.best()
@@ -250,9 +291,47 @@ def _read_jsonl(path: Path) -> list[dict]:
     for line in path.read_text().splitlines():
         try:
             out.append(json.loads(line))
-        except json.JSONDecodeError:  # a line cut by a kill
+        except json.JSONDecodeError:  # a line cut by a kill (repair_jsonl drops it before a resume)
             break
     return out
+
+
+def repair_jsonl(path: Path) -> int:
+    """Cut a JSONL file after its last complete, parseable line (a kill can leave half a line);
+    returns how many bytes were dropped, and warns when any were."""
+    if not path.exists():
+        return 0
+    data = path.read_bytes()
+    keep = 0
+    for line in data.splitlines(keepends=True):
+        if not line.endswith(b"\n"):
+            break
+        try:
+            json.loads(line)
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            break
+        keep += len(line)
+    dropped = len(data) - keep
+    if dropped:
+        with open(path, "r+b") as f:
+            f.truncate(keep)
+        print(f"leg-testbench: warning: {path.name}: dropped {dropped} bytes after the last complete line "
+              f"(cut by a kill)", file=sys.stderr)
+    return dropped
+
+
+def _checkpoint_generations(out_dir: Path) -> int | None:
+    """Complete generations by checkpoint.json (None: none written yet; then history decides)."""
+    path = out_dir / "checkpoint.json"
+    if not path.exists():
+        return None
+    try:
+        value = json.loads(path.read_text())["generations"]
+        if not isinstance(value, int) or value < 0:
+            raise ValueError(value)
+        return value
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError):
+        raise BadInput(f"--resume: {path} is not a checkpoint of this program") from None
 
 
 def _bar(total: int, start: int, label: str):
