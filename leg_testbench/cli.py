@@ -186,8 +186,17 @@ def cmd_optimize(args: argparse.Namespace) -> int:
                                  duration=args.duration, timeout=args.timeout)
         out_dir = Path(args.out) if args.out else default_out_dir(f"optimize-{experiment.name}")
         campaign = Campaign.create(out_dir, config)
-    best = campaign.run(workers=args.workers, backend=args.backend, address=args.address,
-                        progress=not args.quiet and sys.stderr.isatty())
+    from .errors import Interrupted
+
+    try:
+        best = campaign.run(workers=args.workers, backend=args.backend, address=args.address,
+                            progress=not args.quiet and sys.stderr.isatty())
+    except Interrupted as stop:
+        import signal
+
+        print(f"leg-testbench: interrupted by {signal.Signals(stop.signum).name}; finished evaluations are in "
+              f"{campaign.out_dir}; go on with: leg-testbench optimize --resume {campaign.out_dir}", file=sys.stderr)
+        return 128 + stop.signum
     if not best["params"] or not best["cost"] < FAILED_COST:
         print(f"leg-testbench: no evaluation of the campaign succeeded ({campaign.failure_summary()}); "
               f"see {campaign.out_dir / 'evaluations.jsonl'}", file=sys.stderr)

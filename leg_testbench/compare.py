@@ -63,6 +63,12 @@ def _one(spec: CompareSpec, index: int, task: tuple[str, dict[str, str], int]) -
     return record
 
 
+def _died(index: int, task: tuple[str, dict[str, str], int]) -> dict[str, Any]:
+    label, _, seed = task
+    return {"index": index, "controller": label, "seed": seed, "status": "worker_died",
+            "message": "the worker process died during this run (twice)", "metrics": {}}
+
+
 def _numeric(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
@@ -150,7 +156,7 @@ def compare(experiment_name: str, controllers: Sequence[str], *, seeds: int = 5,
     spec = CompareSpec(experiment.name, dict(overrides or {}), duration, tuple(experiment.main_signals))
     tasks = [(i, (label, assignments, seed)) for i, ((label, assignments), seed)
              in enumerate((s, k) for s in sets for k in range(seeds))]
-    backend = SerialBackend(spec, task=_one) if workers == 1 else LocalBackend(spec, workers, task=_one)
+    backend = SerialBackend(spec, task=_one) if workers == 1 else LocalBackend(spec, workers, task=_one, died=_died)
     runs: list[dict[str, Any]] = []
     bar = None
     if progress:

@@ -10,10 +10,12 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import sys
 import time
 import traceback
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
@@ -108,23 +110,86 @@ class LocalBackend:
     """A process pool over this machine's cores; each worker keeps its compiled rigs.
 
     ``task(spec, index, params)`` is what a worker runs (an optimiser's evaluation by default;
-    ``leg-testbench compare`` hands its own)."""
+    ``leg-testbench compare`` hands its own). A worker that dies (the OOM killer, a crash in
+    compiled code) breaks the pool: the pool is replaced, the tasks that had not started go back in
+    the queue, and each task that was running runs again alone; one whose worker dies again gets
+    ``died(index, params)`` (the worst cost with status ``worker_died``). Which tasks were running is
+    told by a marker file each task leaves as it starts. Workers end with their driver, however it ends (Linux: a parent-death
+    signal; otherwise when the driver's pool shuts down)."""
 
-    def __init__(self, spec: EvaluationSpec, workers: int, task: Callable = evaluate):
+    def __init__(self, spec: EvaluationSpec, workers: int, task: Callable = evaluate,
+                 died: Callable[[int, Mapping[str, float]], Any] | None = None):
         self.spec, self.workers, self.task = spec, int(workers), task
+        self.died = died or _died_evaluation
         # fork: workers start in milliseconds and inherit the imported modules.
-        context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-        self.pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context, initializer=_worker_signals)
+        self._context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+        self.pool = self._new_pool()
+        import tempfile
 
-    def run(self, tasks: Sequence[tuple[int, Mapping[str, float]]]) -> Iterator[Evaluation]:
-        pending = {self.pool.submit(self.task, self.spec, index, params) for index, params in tasks}
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
-                yield future.result()
+        self._started = tempfile.mkdtemp(prefix="leg-testbench-started-")
+
+    def _new_pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=self.workers, mp_context=self._context, initializer=_worker_signals)
+
+    def run(self, tasks: Sequence[tuple[int, Mapping[str, float]]]) -> Iterator[Any]:
+        queue = list(tasks)
+        suspects: list[tuple[int, Mapping[str, float]]] = []  # running when a worker died
+        while queue or suspects:
+            # a suspect runs alone, so that a second death is its own; the rest run in parallel
+            batch = [suspects.pop(0)] if suspects else queue
+            alone = batch is not queue
+            if not alone:
+                queue = []
+            for marker in os.listdir(self._started):
+                os.unlink(os.path.join(self._started, marker))
+            futures = {self.pool.submit(_tracked, self.task, self._started, self.spec, index, params): (index, params)
+                       for index, params in batch}
+            broken = []
+            pending = set(futures)
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        broken.append(futures[future])
+                        continue
+                    yield result
+            if not broken:
+                continue
+            self.pool.shutdown(wait=False, cancel_futures=True)
+            self.pool = self._new_pool()
+            if alone:
+                index, params = broken[0]
+                yield self.died(index, params)
+                continue
+            running = set(os.listdir(self._started))
+            for index, params in sorted(broken, key=lambda t: t[0]):
+                # queued behind the dead worker, it never started: back in the queue
+                (suspects if f"{index}" in running else queue).append((index, params))
 
     def close(self) -> None:
+        import shutil
+
         self.pool.shutdown(cancel_futures=True)
+        shutil.rmtree(self._started, ignore_errors=True)
+
+    def terminate(self) -> None:
+        """Stop now (the driver was interrupted): the running evaluations are abandoned."""
+        for process in list(getattr(self.pool, "_processes", {}).values()):
+            process.terminate()
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _tracked(task: Callable, started: str, spec, index: int, params):
+    """Run a task in a worker, leaving a marker that it started (a dead worker's pool cannot tell)."""
+    open(os.path.join(started, f"{index}"), "w").close()
+    return task(spec, index, params)
+
+
+def _died_evaluation(index: int, params: Mapping[str, float]) -> Evaluation:
+    return Evaluation(index, {k: float(v) for k, v in params.items()}, FAILED_COST, "worker_died",
+                      "the worker process died during this evaluation (twice)")
 
 
 def _worker_signals() -> None:
@@ -134,6 +199,15 @@ def _worker_signals() -> None:
 
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):  # end with the driver even when it is SIGKILLed
+        try:
+            import ctypes
+
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+            if os.getppid() == 1:  # the driver died before prctl took effect
+                os._exit(1)
+        except OSError:
+            pass
 
 
 def require_ray():

@@ -214,6 +214,9 @@ class Campaign:
                         raise KeyboardInterrupt("stop_after reached")
                 self.optimizer.tell(x, costs)
                 self._end_generation(candidates, costs, fresh, time.perf_counter() - t0, bar)
+        except BaseException:  # interrupted (a signal, stop_after): abandon running evaluations at once
+            getattr(runner, "terminate", runner.close)()
+            raise
         finally:
             if bar is not None:
                 bar.close()

@@ -1,0 +1,85 @@
+"""Pool workers: one that dies costs its evaluation at most, and none outlives its driver."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from leg_testbench.optimize.backends import LocalBackend
+
+
+def _kill_once(marker_dir: str, index: int, params):
+    """A task whose worker is SIGKILLed (as by the OOM killer) the first time it runs task 1."""
+    marker = Path(marker_dir) / f"killed-{index}"
+    if index == 1 and not marker.exists():
+        marker.touch()
+        os.kill(os.getpid(), signal.SIGKILL)
+    return (index, "ok")
+
+
+def _always_dies(marker_dir: str, index: int, params):
+    if index == 2:
+        os.kill(os.getpid(), signal.SIGKILL)
+    time.sleep(0.05)
+    return (index, "ok")
+
+
+def test_a_killed_worker_is_replaced_and_its_task_run_again(tmp_path):
+    backend = LocalBackend(str(tmp_path), 2, task=_kill_once, died=lambda i, p: (i, "died"))
+    try:
+        results = sorted(backend.run([(i, {}) for i in range(6)]))
+    finally:
+        backend.close()
+    assert results == [(i, "ok") for i in range(6)]
+    assert (tmp_path / "killed-1").exists()
+
+
+def test_a_task_that_kills_its_worker_twice_gets_the_died_result_and_the_rest_finish(tmp_path):
+    backend = LocalBackend(str(tmp_path), 2, task=_always_dies, died=lambda i, p: (i, "died"))
+    try:
+        results = dict(backend.run([(i, {}) for i in range(5)]))
+    finally:
+        backend.close()
+    assert results == {0: "ok", 1: "ok", 2: "died", 3: "ok", 4: "ok"}
+
+
+def _children(pid: int) -> list[int]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(entry.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state not in ("Z", "X")
+
+
+def test_no_worker_outlives_a_sigkilled_driver(tmp_path):
+    out = tmp_path / "c"
+    driver = subprocess.Popen([sys.executable, "-m", "leg_testbench", "optimize", "int2bot-squat", "--population", "4",
+                               "--generations", "50", "--workers", "2", "--duration", "3", "--out", str(out), "--quiet"])
+    deadline = time.monotonic() + 60
+    workers: list[int] = []
+    while time.monotonic() < deadline and len(workers) < 2:
+        time.sleep(0.2)
+        workers = _children(driver.pid)
+    assert len(workers) >= 2, "the pool did not start"
+    time.sleep(1.0)
+    driver.kill()
+    driver.wait(timeout=10)
+    time.sleep(10)
+    assert not [w for w in workers if _alive(w)]
