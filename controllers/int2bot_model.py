@@ -25,7 +25,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Int2BotDynamics:
-    I_a: float = 16.939  # reduced ankle inertia incl. drive train [kg m²]
+    I_a: float = 0.16939  # reduced ankle inertia incl. drive train [kg m²] (Table III prints 16.939: model card)
     I_rt: float = 0.0305  # knee actuator (rotor) inertia [kg m²]
     I_t: float = 0.0062  # thigh inertia about its COM [kg m²]
     m_s: float = 0.8001  # shank mass [kg]

@@ -135,8 +135,9 @@ def test_same_seed_twice_gives_identical_metrics(tmp_path):
 def test_safety_stop_exits_1_with_status_and_readable_recording(tmp_path, capsys):
     out = tmp_path / "fail"
     # A knee drive too weak to hold the thigh against gravity (0.69 N m at 90°): the thigh falls
-    # onto its flexion stop and the rig's limit check stops the run.
-    code = main(["run", "int2bot-squat", "--duration", "3", "--set", "knee_peak_torque=0.05",
+    # onto its flexion stop and the rig's limit check stops the run (friction at the link, where it
+    # is negligible: the default gear friction of eq. (4) would hold the knee at its extension stop).
+    code = main(["run", "int2bot-squat", "--duration", "3", "--set", "knee_peak_torque=0.05", "--set", "friction_side=link",
                  "--set", "safety_margin_deg=0.5", "--quiet", "--out", str(out)])
     summary = json.loads((out / "summary.json").read_text())
     assert code == 1

@@ -142,7 +142,9 @@ def test_overrides_reach_the_compiled_model():
 
 
 def test_drive_limits_act_at_every_substep():
-    env = envs.load("int2bot")  # 2 physics substeps per 1 ms control period
+    # 2 physics substeps per 1 ms control period; the ankle with the seed's printed 16.939 kg m² stays slow
+    # enough under 300 N m that only its peak torque binds (the default 0.169 reaches its 150 W limit)
+    env = envs.load("int2bot", {"ankle_reduced_inertia": 16.939})
     env.reset()
     for _ in range(50):
         env.step(np.array([300.0, 20.0]))  # both beyond the drives' peak torques (150 and 4 N m)

@@ -107,22 +107,35 @@ def fast_run():
     return prepared, result
 
 
-def test_robot_tracks_its_reference_and_does_not_stop_before_it(fast_run):
-    prepared, result = fast_run
+def test_robot_without_friction_tracks_within_the_velocity_lag_bound():
+    # Bound: computed torque with a matched model and a frictionless plant leaves the error from the
+    # encoder velocity estimate's lag τ_v (the rig's low-pass): the D term then adds k_v τ_v q̈ to the
+    # commanded acceleration, so |e| ≈ k_v τ_v |q̈_d| / k_p. Twice its mean over the run bounds the
+    # mean error. (With the rig's eq. (4) friction the residual friction adds to it: int2bot-squat.)
+    frictionless = dict(ankle_coulomb=0.0, knee_coulomb=0.0, ankle_viscous=0.0, knee_viscous=0.0)
+    prepared = prepare(EXPERIMENT, {"speed": "fast", **frictionless}, seed=5)
+    result = prepared.runner().run(4.0, prepared.setup.initial_qpos)
     assert result.status == "ok"
     tr, p = result.trace, prepared.params
     m = prepared.metrics(result)
-    # Bound: computed torque with a matched model leaves the error from the encoder velocity
-    # estimate's lag τ_v (the rig's low-pass): the D term then adds k_v τ_v q̈ to the commanded
-    # acceleration, so |e| ≈ k_v τ_v |q̈_d| / k_p. Twice its mean over the run bounds the mean error.
     qdd = prepared.setup.state["reference"].qdd[: tr.t.size, 1]
     tau_v = 1.0 / (2.0 * math.pi * prepared.rig.params["encoder_velocity_cutoff_hz"])
     bound = 2.0 * p["kv"] * tau_v / p["kp"] * np.mean(np.abs(qdd))
     error = np.abs(tr["true/knee"] - tr["reference/knee"])
     assert np.mean(error) < bound
     assert m["mean_abs_error_knee_deg"] < math.degrees(bound) < 0.2
-    assert m["robot_stop_s"] >= m["human_stop_s"] + m["reference_stop_delay_s"]  # causality
     assert abs(m["start_delay_s"] - m["reference_start_delay_s"]) <= 0.005
+
+
+def test_robot_tracks_its_reference_and_does_not_stop_before_it(fast_run):
+    prepared, result = fast_run
+    assert result.status == "ok"
+    tr, p = result.trace, prepared.params
+    m = prepared.metrics(result)
+    assert m["robot_stop_s"] >= m["human_stop_s"] + m["reference_stop_delay_s"]  # causality
+    # (the robot's own start lag, within 5 ms of its reference's without friction: the test above;
+    # with the rig's Coulomb friction the robot starts later, 11 ms at this seed)
+    assert m["start_delay_s"] >= m["reference_start_delay_s"] - 0.005
     # The knee reference lags the human at least by the tracker latency and less than the run allows.
     assert p["tracker_latency_s"] < m["reference_start_delay_s"] < 1.0
     # The vibrotactile command recorded in the trace is the law applied to the low-passed knee load.

@@ -40,8 +40,12 @@ def check_against_analytic(rig):
 
 def test_mujoco_model_equals_seed_dynamics_at_table_iii():
     rig = Rig(get_rig("int2bot"))
-    assert rig.constants["I_a"] == pytest.approx(16.939, abs=1e-9)  # Table III
+    assert rig.constants["I_a"] == pytest.approx(0.16939, abs=1e-9)  # Table III's 16.939, read as 0.16939 (card)
     check_against_analytic(rig)
+    # and with the figure as printed (the whole excess over the shank's own inertia is ankle armature)
+    printed = Rig(get_rig("int2bot"), {"ankle_reduced_inertia": 16.939})
+    assert printed.constants["I_a"] == pytest.approx(16.939, abs=1e-9)
+    check_against_analytic(printed)
 
 
 def test_length_overrides_move_bodies_and_inertia_consistently():
@@ -53,19 +57,24 @@ def test_length_overrides_move_bodies_and_inertia_consistently():
     # Thigh parts keep their distance to the hip: COM-knee distance grows by 0.1 m.
     assert m.body_ipos[rig.body_id("thigh")][2] == pytest.approx(0.3411 + 0.1)
     # Parallel-axis theorem on the shank's share of I_a; the drive-train armature is unchanged.
-    expected_Ia = 16.939 - 0.8001 * 0.4557**2 + 0.8001 * 0.3557**2
+    expected_Ia = 0.16939 - 0.8001 * 0.4557**2 + 0.8001 * 0.3557**2
     assert rig.constants["I_a"] == pytest.approx(expected_Ia, rel=1e-9)
     check_against_analytic(rig)
 
 
 def test_friction_units_from_eq4():
-    m = Rig(get_rig("int2bot")).model
+    m = Rig(get_rig("int2bot"), {"friction_side": "link"}).model
     # 4.02 N cm and 0.16 N cm; 0.45 and 0.016 N mm/rpm -> N m s/rad (x 60 / (2π 1000)).
     np.testing.assert_allclose(m.dof_frictionloss, [0.0402, 0.0016])
     np.testing.assert_allclose(m.dof_damping, [0.45 * 60 / (2 * math.pi * 1000), 0.016 * 60 / (2 * math.pi * 1000)])
+    gears = np.array([50.0, 135.0])
+    # default reading: motor-shaft torques as functions of the joint speed, reflected once through i
+    drive = Rig(get_rig("int2bot")).model
+    np.testing.assert_allclose(drive.dof_frictionloss, [0.0402 * 50, 0.0016 * 135])
+    np.testing.assert_allclose(drive.dof_damping, m.dof_damping * gears)
     motor = Rig(get_rig("int2bot"), {"friction_side": "motor"}).model
     np.testing.assert_allclose(motor.dof_frictionloss, [0.0402 * 50, 0.0016 * 135])
-    np.testing.assert_allclose(motor.dof_damping, m.dof_damping * np.array([50.0**2, 135.0**2]))
+    np.testing.assert_allclose(motor.dof_damping, m.dof_damping * gears**2)
 
 
 def test_seed_convention_round_trip_and_upright():

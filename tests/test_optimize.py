@@ -243,7 +243,7 @@ def test_experiments_may_score_runs_that_stopped(tmp_path, monkeypatch):
     from leg_testbench.optimize.backends import EvaluationSpec, evaluate
 
     # a knee drive too weak to hold the thigh: the rig's safety check stops the run at ~1 s
-    spec = EvaluationSpec("int2bot-squat", {"knee_peak_torque": 0.05, "safety_margin_deg": 0.5,
+    spec = EvaluationSpec("int2bot-squat", {"knee_peak_torque": 0.05, "safety_margin_deg": 0.5, "friction_side": "link",
                                             "fc_switch_time": 0.0}, "mean_abs_error_after_deg", 0, 2.5)
     stopped = evaluate(spec, 0, {"fc_coulomb_ratio": 0.8})
     assert stopped.status == "safety_stop" and stopped.cost == FAILED_COST

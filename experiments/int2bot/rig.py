@@ -1,7 +1,9 @@
 """Int²Bot (seed 003): 2-DOF ankle/knee leg robot on a fixed foot.
 
 Figures: Table III (masses, lengths, COM distances, inertias), eq. (4) friction, §III-A drives,
-§III-B encoders. Estimates are marked and explained in models/int2bot/README.md.
+§III-B encoders. Estimates are marked and explained in models/int2bot/README.md, which also argues
+the reading used here: I_a = 0.16939 kg m² (Table III prints 16.939) and eq. (4) as motor-shaft
+torques over the joint speed (reflected to the joint with one gear ratio, ``friction_side=drive``).
 
 Convention: the MJCF joints are natural (ankle dorsiflexion > 0, knee flexion > 0, 0 = upright,
 both in rad). The seed writes ψ (shank from the downward vertical, 180° upright) and φ (knee,
@@ -31,13 +33,22 @@ SHANK_COM = 0.4557  # from the ankle
 THIGH_COM = 0.3411  # from the knee
 THIGH_INERTIA = 0.0062  # about its COM
 KNEE_ROTOR_INERTIA = 0.0305
-ANKLE_REDUCED_INERTIA = 0.16939e2  # 16.939 kg m², Table III as printed
-SHANK_COM_INERTIA = 0.024  # estimate: slender rod, m l² / 12 (not in the seed)
+# Table III prints I_a = 16.939 kg m²; read as 0.16939 kg m² (a factor-100 slip, model card "Reading of
+# Table III"): the shank alone gives m_s l_s'² = 0.1662 kg m² of it, and only this reading fits the
+# seed's own 0.5 Hz errors and its 0.8 Hz squats. `--set ankle_reduced_inertia=16.939` for the print.
+ANKLE_REDUCED_INERTIA_AS_PRINTED = 16.939
+ANKLE_REDUCED_INERTIA = 0.16939
+# The rest of I_a after m_s l_s'² (0.0032 kg m²): the shank's inertia about its COM together with the
+# drive train's share, which Table III does not separate; all of it is put on the shank body (estimate).
+SHANK_COM_INERTIA = ANKLE_REDUCED_INERTIA - SHANK_MASS * SHANK_COM**2
 
 ANKLE_GEAR = 50.0  # i_a = 1:50 (1:40 planetary and 4:5 belt), seed §III-A
 KNEE_GEAR = 135.0  # i_k = 1:135
 
 # Eq. (4) coefficients, seed units -> SI. 1 N cm = 0.01 N m; 1 N mm/rpm = 1e-3 N m / (2π/60 rad/s).
+# The default reading (friction_side="drive"): torques at the motor shaft (N cm / N mm, the units of
+# the drives' data), as functions of the joint speed q̇ of eq. (4), so both reflect to the link with
+# one gear ratio; model card "Reading of eq. (4)".
 N_MM_PER_RPM = 1e-3 * 60.0 / (2.0 * math.pi)
 ANKLE_COULOMB = 4.02e-2  # N m
 KNEE_COULOMB = 0.16e-2
@@ -48,14 +59,21 @@ PARAMS = (
     Param("shank_length", SHANK_LENGTH, "m", "ankle-knee distance; shank parts keep their distance to the knee", 0.3, 0.9),
     Param("thigh_length", THIGH_LENGTH, "m", "knee-hip distance; thigh parts keep their distance to the hip", 0.3, 0.9),
     Param("ankle_reduced_inertia", ANKLE_REDUCED_INERTIA, "kg m^2",
-          "I_a: shank about the ankle incl. drive train, at the default shank length (Table III)", 0.05, 100.0),
+          "I_a: shank about the ankle incl. drive train, at the default shank length (Table III's 16.939 read "
+          "as 0.16939, model card)", 0.05, 100.0),
     Param("knee_rotor_inertia", KNEE_ROTOR_INERTIA, "kg m^2", "I_rt: knee actuator inertia (Table III)", 0.0, 1.0),
-    Param("ankle_coulomb", ANKLE_COULOMB, "N m", "plant Coulomb friction, ankle (eq. 4)", 0.0, 50.0),
-    Param("knee_coulomb", KNEE_COULOMB, "N m", "plant Coulomb friction, knee (eq. 4)", 0.0, 50.0),
-    Param("ankle_viscous", ANKLE_VISCOUS, "N m s/rad", "plant viscous friction, ankle (eq. 4)", 0.0, 100.0),
-    Param("knee_viscous", KNEE_VISCOUS, "N m s/rad", "plant viscous friction, knee (eq. 4)", 0.0, 100.0),
-    Param("friction_side", "link", "", "where eq. (4)'s coefficients act: 'link' (as the joint's own, SI-converted) or "
-          "'motor' (at the motor shaft, reflected through the gear: Coulomb x i, viscous x i^2)", choices=("link", "motor")),
+    Param("ankle_coulomb", ANKLE_COULOMB, "N m", "eq. (4) Coulomb friction, ankle, as printed in SI; "
+          "at the joint x the factor of friction_side", 0.0, 50.0),
+    Param("knee_coulomb", KNEE_COULOMB, "N m", "eq. (4) Coulomb friction, knee, as printed in SI; "
+          "at the joint x the factor of friction_side", 0.0, 50.0),
+    Param("ankle_viscous", ANKLE_VISCOUS, "N m s/rad", "eq. (4) viscous friction, ankle, as printed in SI; "
+          "at the joint x the factor of friction_side", 0.0, 100.0),
+    Param("knee_viscous", KNEE_VISCOUS, "N m s/rad", "eq. (4) viscous friction, knee, as printed in SI; "
+          "at the joint x the factor of friction_side", 0.0, 100.0),
+    Param("friction_side", "drive", "", "how eq. (4)'s coefficients are read: 'drive' (motor-shaft torques as functions "
+          "of the joint speed q̇: Coulomb x i, viscous x i; the model card's reading), 'link' (as the joint's own, "
+          "SI-converted) or 'motor' (motor-shaft torque per motor speed: Coulomb x i, viscous x i^2)",
+          choices=("drive", "link", "motor")),
     Param("ankle_peak_power", 150.0, "W", "ankle drive output power limit (150 W motor, seed §III-A)", 1.0, 1e6),
     Param("knee_peak_power", 10.0, "W", "knee drive peak power (4.34 W motor overloaded to ~10 W, seed §III-A)", 0.1, 1e6),
     Param("ankle_peak_torque", 150.0, "N m", "ankle drive peak link torque (estimate, model card)", 0.1, 1e6),
@@ -70,19 +88,26 @@ PARAMS = (
 )
 
 
+# (Coulomb, viscous) factors from eq. (4)'s SI-converted coefficients to link-side joint friction.
+FRICTION_REFLECTION = {
+    "drive": ((ANKLE_GEAR, KNEE_GEAR), (ANKLE_GEAR, KNEE_GEAR)),
+    "link": ((1.0, 1.0), (1.0, 1.0)),
+    "motor": ((ANKLE_GEAR, KNEE_GEAR), (ANKLE_GEAR**2, KNEE_GEAR**2)),
+}
+
+
 def _ankle_armature(p: Mapping[str, Any]) -> float:
     """Drive-train share of I_a: Table III's I_a minus the shank's own inertia about the ankle."""
     own = SHANK_COM_INERTIA + SHANK_MASS * SHANK_COM**2
     armature = p["ankle_reduced_inertia"] - own
-    if armature < 0:
+    if armature < -1e-12:
         raise BadInput(f"--set ankle_reduced_inertia: must be at least the shank's own {own:.4f} kg m^2")
-    return armature
+    return max(armature, 0.0)
 
 
 def constants(p: Mapping[str, Any]) -> dict[str, float]:
     """The figures of the seed's analytic model (eq. 1) for the rig as built with parameters p."""
-    reflect_c, reflect_v = ((ANKLE_GEAR, KNEE_GEAR), (ANKLE_GEAR**2, KNEE_GEAR**2)) if p["friction_side"] == "motor" \
-        else ((1.0, 1.0), (1.0, 1.0))
+    reflect_c, reflect_v = FRICTION_REFLECTION[p["friction_side"]]
     shank_com = SHANK_COM + (p["shank_length"] - SHANK_LENGTH)
     thigh_com = THIGH_COM + (p["thigh_length"] - THIGH_LENGTH)
     return {
@@ -102,6 +127,8 @@ def edit_spec(spec: mujoco.MjSpec, p: Mapping[str, Any]) -> None:
     shank, thigh = spec_element(spec, "body", "shank"), spec_element(spec, "body", "thigh")
     thigh.pos = [0.0, 0.0, p["shank_length"]]
     shank.ipos = [0.0, 0.0, c["l_sp"]]
+    # about the sagittal axis (y): Table III's remainder; the other axes do not move (planar chain)
+    shank.inertia = [SHANK_COM_INERTIA, SHANK_COM_INERTIA, min(SHANK_COM_INERTIA, 0.0008)]
     spec_element(spec, "geom", "shank_link").fromto = [0, 0, 0, 0, 0, p["shank_length"]]
     thigh.ipos = [0.0, 0.0, c["l_tp"]]
     spec_element(spec, "geom", "thigh_link").fromto = [0, 0, 0, 0, 0, p["thigh_length"]]

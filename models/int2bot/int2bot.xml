@@ -6,7 +6,7 @@
   Convention (natural, DESIGN.md): both hinges rotate about the world y axis, angles in rad.
     ankle: +y axis, q = 0 shank upright, q > 0 shank tilted forward (+x) = dorsiflexion.
     knee:  -y axis, q = 0 straight leg,   q > 0 thigh folds backward = flexion.
-  The seed's angles are psi = pi - q_ankle and phi = q_knee (experiments/rigs/int2bot.py converts).
+  The seed's angles are psi = pi - q_ankle and phi = q_knee (experiments/int2bot/rig.py converts).
 -->
 <mujoco model="int2bot">
   <compiler angle="radian" autolimits="true"/>
@@ -30,18 +30,20 @@
       <geom name="foot_plate" class="hardware" type="box" size="0.13 0.05 0.02" pos="0.05 0 0.02"/>
       <geom name="ankle_housing" class="hardware" type="cylinder" size="0.04 0.045" pos="0 0 0.08" euler="1.5707963 0 0"/>
 
-      <!-- Shank: mass and COM distance from Table III; inertia about the COM is an estimate
-           (slender rod, m l^2 / 12), the rest of the seed's reduced inertia I_a is joint armature. -->
+      <!-- Shank: mass and COM distance from Table III; inertia about the COM is what Table III's
+           reduced inertia I_a (16.939 printed, read as 0.16939 kg m^2, README.md) leaves after
+           m_s l_s'^2, drive-train share included (estimate); armature 0. Friction: eq. (4) read as
+           motor-shaft torques over the joint speed, x i = 50 (README.md); rig.py sets all of these. -->
       <body name="shank" pos="0 0 0.08">
-        <joint name="ankle" axis="0 1 0" range="-0.35 1.05" armature="16.749" damping="0.0042972" frictionloss="0.0402"/>
-        <inertial pos="0 0 0.4557" mass="0.8001" diaginertia="0.024 0.024 0.0008"/>
+        <joint name="ankle" axis="0 1 0" range="-0.35 1.05" armature="0" damping="0.21486" frictionloss="2.01"/>
+        <inertial pos="0 0 0.4557" mass="0.8001" diaginertia="0.0032392 0.0032392 0.0008"/>
         <geom name="shank_link" class="link" fromto="0 0 0 0 0 0.6"/>
         <site name="ankle_site" pos="0 0 0" size="0.01"/>
 
         <!-- Thigh: mass, COM distance and inertia about the COM from Table III; the knee rotor
              inertia I_rt is joint armature. -->
         <body name="thigh" pos="0 0 0.6">
-          <joint name="knee" axis="0 -1 0" range="-0.0349 2.4086" armature="0.0305" damping="0.00015279" frictionloss="0.0016"/>
+          <joint name="knee" axis="0 -1 0" range="-0.0349 2.4086" armature="0.0305" damping="0.020626" frictionloss="0.216"/>
           <inertial pos="0 0 0.3411" mass="0.2054" diaginertia="0.0062 0.0062 0.0004"/>
           <geom name="knee_housing" class="hardware" type="cylinder" size="0.045 0.05" euler="1.5707963 0 0"/>
           <geom name="thigh_link" class="link" fromto="0 0 0 0 0 0.6"/>
