@@ -50,6 +50,7 @@ class Setup:
     controllers: Mapping[str, ControllerFactory] = field(default_factory=dict)
     inputs: Sequence = ()
     state: dict[str, Any] = field(default_factory=dict)
+    files: Sequence[str | Path] = ()  # data files the protocol read (summary.json: input_files, SHA-256)
 
 
 LEGACY_SLOT = Slot("controller", "the experiment's controller (all sensors, all actuators)")
@@ -303,6 +304,8 @@ def run_experiment(experiment: Experiment, *, out_dir: Path | None, overrides: M
     }
     if result.message:
         summary["message"] = result.message
+    if prepared.setup.files:
+        summary["input_files"] = [{"path": str(Path(f).resolve()), "sha256": sha256(f)} for f in prepared.setup.files]
     if out_dir is not None:
         files = []
         if plots and scored:
@@ -315,6 +318,16 @@ def run_experiment(experiment: Experiment, *, out_dir: Path | None, overrides: M
     if keep_result:
         summary["result"] = result
     return summary
+
+
+def sha256(path: str | Path) -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 MAX_TRACE_FRACTION = 0.5  # of this machine's memory that one run's control-rate trace may take

@@ -94,6 +94,12 @@ class Trial:
 _TIME, _MOMENT, _SPEED = ("time", "timestamp"), ("pitch", "moment"), ("velocity", "speed")
 
 
+PACKAGED_TRIALS = {  # the CSU unloaded trials shipped with the package (Apache-2.0, NOTICE.md beside them)
+    name: Path(__file__).resolve().parent / "data" / "treadmill_unloaded" / f"Random{name}Speed1.txt.gz"
+    for name in ("Slow", "Fast")
+}
+
+
 def _column(header: list[str], words: tuple[str, ...], what: str, path: Path) -> int:
     lowered = [h.lower() for h in header]
     for word in words:
@@ -120,9 +126,15 @@ def load_trial(path: str | Path, rate_hz: float = RATE_HZ, min_duration: float =
     if not path.is_file():
         raise BadInput(f"treadmill trial file not found: {path}")
     try:
-        text = path.read_text()
-    except UnicodeDecodeError:
-        raise BadInput(f"{path}: not a text file") from None
+        if path.suffix == ".gz":  # the packaged trials are gzip-compressed
+            import gzip
+
+            with gzip.open(path, "rt") as f:
+                text = f.read()
+        else:
+            text = path.read_text()
+    except (UnicodeDecodeError, OSError, EOFError):
+        raise BadInput(f"{path}: not a text (or gzip-compressed text) file") from None
     lines = [ln for ln in text.splitlines() if ln.strip()]
     if len(lines) < 2:
         raise BadInput(f"{path}: needs a header line and samples, found {len(lines)} non-empty line(s)")
@@ -156,7 +168,7 @@ def load_trial(path: str | Path, rate_hz: float = RATE_HZ, min_duration: float =
     if abs(mean_dt * rate_hz - 1.0) > 0.05:
         raise BadInput(f"{path}: mean sample interval {mean_dt * 1e3:.3f} ms is not that of a {rate_hz:g} Hz "
                        f"record ({1e3 / rate_hz:.3f} ms ± 5 %)")
-    return Trial(rows[:, 1], rows[:, 2], rate_hz, path.name, t)
+    return Trial(rows[:, 1], rows[:, 2], rate_hz, path.name.removesuffix(".gz"), t)
 
 
 # ------------------------------------------------------------------------------------------------

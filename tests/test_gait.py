@@ -9,14 +9,12 @@ from leg_testbench.errors import BadInput
 from leg_testbench.gait import (builtin_cycle, detect_events, first_cycle, fit_periodic, load_cycle, load_table,
                                 normalise, shank_force)
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+DATA = Path(__file__).resolve().parent / "data"  # copies of ../shared/data (tests/data/README.md)
 IK = DATA / "opensim_subject01" / "subject01_walk_IK.mot"
 GRF = DATA / "opensim_subject01" / "subject01_walk1_grf.mot"
 WINTER = DATA / "winter1987" / "winter_1987_natural_cadence_table_3_32.csv"
-needs_data = pytest.mark.skipif(not IK.exists(), reason="../shared/data not beside the checkout")
 
 
-@needs_data
 def test_opensim_loader_reads_header_and_columns():
     ik = load_table(IK)
     assert ik.in_degrees is True
@@ -25,7 +23,6 @@ def test_opensim_loader_reads_header_and_columns():
     assert ik.column("knee_angle_r")[0] == pytest.approx(-5.12860733)
 
 
-@needs_data
 def test_csv_loader_on_winter_table():
     winter = load_table(WINTER)  # first column (percent_stride) is the abscissa
     assert winter.time[-1] == 100 and winter.time.size == 51
@@ -33,7 +30,6 @@ def test_csv_loader_on_winter_table():
     assert winter.column("knee_mean_deg")[25] == pytest.approx(13.86)
 
 
-@needs_data
 def test_heel_strikes_and_toe_off_from_grf():
     grf = load_table(GRF)
     events = detect_events(grf.time, grf.column("ground_force_vy"))
@@ -88,7 +84,6 @@ def test_mot_without_endheader_is_bad_input(tmp_path):
         load_table(path)
 
 
-@needs_data
 def test_grf_file_without_full_cycle_is_bad_input(tmp_path):
     lines = GRF.read_text().splitlines()
     end = next(i for i, line in enumerate(lines) if line.strip() == "endheader")

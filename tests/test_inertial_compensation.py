@@ -1,4 +1,4 @@
-"""Seed 002 §2.2 inertial compensation: exact ARX recovery, loader, and the shared unloaded trials."""
+"""Seed 002 §2.2 inertial compensation: exact ARX recovery, loader, and the packaged unloaded trials."""
 
 from pathlib import Path
 
@@ -7,10 +7,9 @@ import pytest
 from scipy import signal
 
 from leg_testbench.errors import BadInput
-from leg_testbench.inertial_compensation import (ArxModel, Trial, calibrate_and_apply, fit_arx, load_trial,
-                                                 statistics)
+from leg_testbench.inertial_compensation import (PACKAGED_TRIALS, ArxModel, Trial, calibrate_and_apply, fit_arx,
+                                                 load_trial, statistics)
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "treadmill_unloaded"
 THETA = (1.6, -0.72, 3.2, -5.4, 2.4)  # a stable system shaped like the shared files' fit
 
 
@@ -33,9 +32,7 @@ def test_statistics_follow_the_seeds_definition():
 
 @pytest.fixture(scope="module")
 def shared():
-    if not DATA.is_dir():
-        pytest.skip("../shared/data/treadmill_unloaded not beside the checkout")
-    return {name: load_trial(DATA / f"Random{name}Speed1.txt") for name in ("Slow", "Fast")}
+    return {name: load_trial(path) for name, path in PACKAGED_TRIALS.items()}
 
 
 # seed Table 2.1: R² 72.08 / 96.75 %, RMS 2.77 -> 1.46 and 11.51 -> 2.07 N·m (trial 2 by trial 1's model);
@@ -158,3 +155,23 @@ def test_belt_slot_commands_the_drive_and_the_shipped_setpoint_is_the_profile():
     stop = traces["stop"]
     assert stop["probes/motor_speed"][0] == pytest.approx(profile(0.0)) and np.all(stop["probes/motor_speed"][1:] == 0.0)
     assert np.max(np.abs(stop["probes/belt_speed"][stop.t > 0.1])) < 1e-3
+
+
+def test_the_default_run_reads_the_packaged_trial_whatever_the_working_directory(tmp_path, monkeypatch):
+    """The same figures from two working directories, and summary.json names the file it read."""
+    import hashlib
+
+    from leg_testbench.experiment import run_experiment
+    from leg_testbench.registry import get_experiment
+
+    summaries = []
+    for where in ("a", "b/c"):
+        (tmp_path / where).mkdir(parents=True)
+        monkeypatch.chdir(tmp_path / where)
+        summaries.append(run_experiment(get_experiment("treadmill-compensation"), out_dir=None, seed=0, duration=0.5))
+    a, b = summaries
+    assert a["metrics"] == b["metrics"]
+    # seed Table 2.1's slow trial, by its own first half: R² near the seed's 72 %
+    assert a["metrics"]["r2_pct"] == pytest.approx(72.08, abs=3.0)
+    packaged = PACKAGED_TRIALS["Slow"]
+    assert a["input_files"] == [{"path": str(packaged), "sha256": hashlib.sha256(packaged.read_bytes()).hexdigest()}]

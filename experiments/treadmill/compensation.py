@@ -5,10 +5,11 @@ Two modes.
 **Files** (``--set calibration=FILE --set trial=FILE``, the format of the seed's published unloaded
 trials, see :func:`leg_testbench.inertial_compensation.load_trial`): eq. 2.1 is calibrated on the
 first file and applied to the second. The same file twice means *held-back halves*: calibrated on
-its first half, applied to its second. With neither key set, the experiment looks for the shared
-data (``../shared/data/treadmill_unloaded/RandomSlowSpeed1.txt`` beside the repository or the
-working directory) and uses that file's halves; the package itself does not need it. In this mode
-the simulation that every run makes is only the idle treadmill for ``--duration``.
+its first half, applied to its second. With neither key set (``mode=auto`` or ``files``), the experiment
+uses the halves of the slow unloaded trial that ships with the package
+(``leg_testbench/data/treadmill_unloaded/RandomSlowSpeed1.txt.gz``, CSU, Apache-2.0), whatever the
+working directory. ``summary.json`` names each file read with its SHA-256 (``input_files``). In
+this mode the simulation that every run makes is only the idle treadmill for ``--duration``.
 
 **Simulation** (no files, or ``--set mode=sim``): two simulated trials of the treadmill driven by the
 seed's perturbation generator (§2.1/§2.2: ``speed`` ± ``speed_sd``, high-pass cut-off 0.2069 Hz),
@@ -47,7 +48,7 @@ from leg_testbench.controllers import belt_setpoint
 from leg_testbench.controllers.belt_setpoint import BeltSetpoint
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, RunContext, Setup
-from leg_testbench.inertial_compensation import Compensation, Trial, calibrate_and_apply, load_trial
+from leg_testbench.inertial_compensation import PACKAGED_TRIALS, Compensation, Trial, calibrate_and_apply, load_trial
 from leg_testbench.perturbation import SEED_CUTOFF_HZ, V_MAX, V_MIN, RandomSpeed, calibrate
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
@@ -55,7 +56,6 @@ from leg_testbench.treadmill import Treadmill, as_profile
 
 from .rig import BeltDrive
 
-SHARED_FILE = Path("shared/data/treadmill_unloaded/RandomSlowSpeed1.txt")
 # |static gain| of eq. 2.1 fitted on the shared unloaded files: 2.7–2.9 kg·m at 1.2 and 2.0 m/s
 PITCH_INERTIA = 2.75
 # raw white noise on the pitch moment; after the 6 Hz filter ~1.5 N·m, near the residual the model
@@ -125,13 +125,6 @@ class _PlateProbe:
         out[3] = self._speed
 
 
-def find_shared_file() -> Path | None:
-    """The shared slow unloaded trial beside the repository or the working directory, if there."""
-    for root in (Path(__file__).resolve().parents[3], Path.cwd().parent, Path.cwd()):
-        path = root / SHARED_FILE
-        if path.is_file():
-            return path
-    return None
 
 
 def file_mode(p: Mapping[str, Any]) -> tuple[Path, Path] | None:
@@ -146,12 +139,8 @@ def file_mode(p: Mapping[str, Any]) -> tuple[Path, Path] | None:
                        "calibrate on its first half, compensate its second)")
     if cal:
         return Path(cal), Path(trial)
-    shared = find_shared_file()
-    if shared is None:
-        if mode == "files":
-            raise BadInput(f"--set mode=files: no files given and {SHARED_FILE} not found")
-        return None
-    return shared, shared
+    packaged = PACKAGED_TRIALS["Slow"]
+    return packaged, packaged
 
 
 def compensate(calibration: Trial, trial: Trial, p: Mapping[str, Any], reference: np.ndarray | None = None
@@ -230,7 +219,7 @@ class TreadmillCompensation(Experiment):
         probe = _PlateProbe(treadmill, p["moment_noise_nm"], noise_seed)
         return Setup(controllers={"belt": lambda ctx: BeltSetpoint(ctx.period)},
                      inputs=[BeltSetpointInput(profile, p["sample_period_s"])],
-                     devices=[treadmill, drive, probe], probes=[probe])
+                     devices=[treadmill, drive, probe], probes=[probe], files=sorted(set(files or ())))
 
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
         if file_mode(p) is not None:
