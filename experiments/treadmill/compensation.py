@@ -177,7 +177,7 @@ class TreadmillCompensation(Experiment):
     params = (
         Param("calibration", "", "", "unloaded calibration trial file (seed data format)"),
         Param("trial", "", "", "trial file to compensate (the calibration file again: its held-back second half)"),
-        Param("mode", "auto", "", "auto: files if given or the shared data is found, else simulation",
+        Param("mode", "auto", "", "auto/files: the given files, else the packaged CSU slow trial; sim: simulated trials",
               choices=("auto", "files", "sim")),
         Param("lowpass_hz", 6.0, "Hz", "2nd-order Butterworth low-pass on moment and speed (seed: 6 Hz)", 0.1, 49.0),
         Param("zero_phase", False, "", "filter forwards and backwards (the seed's code filters causally)"),
