@@ -94,6 +94,9 @@ class Trial:
 _TIME, _MOMENT, _SPEED = ("time", "timestamp"), ("pitch", "moment"), ("velocity", "speed")
 
 
+MAX_MOMENT_NM = 1e5  # a belt's pitch moment under a person is ~1e3 N m
+MAX_SPEED_MPS = 50.0  # instrumented treadmills run up to ~25 km/h (7 m/s)
+
 PACKAGED_TRIALS = {  # the CSU unloaded trials shipped with the package (Apache-2.0, NOTICE.md beside them)
     name: Path(__file__).resolve().parent / "data" / "treadmill_unloaded" / f"Random{name}Speed1.txt.gz"
     for name in ("Slow", "Fast")
@@ -157,6 +160,12 @@ def load_trial(path: str | Path, rate_hz: float = RATE_HZ, min_duration: float =
     bad = ~np.isfinite(rows).all(axis=1)
     if bad.any():
         raise BadInput(f"{path}, line {int(np.flatnonzero(bad)[0]) + 2}: NaN or infinite value")
+    # beyond any treadmill: a corrupt value, which would only surface as a failed fit after the run
+    absurd = (np.abs(rows[:, 1]) > MAX_MOMENT_NM) | (np.abs(rows[:, 2]) > MAX_SPEED_MPS)
+    if absurd.any():
+        k = int(np.flatnonzero(absurd)[0])
+        raise BadInput(f"{path}, line {k + 2}: pitch moment {rows[k, 1]:g} N m or belt speed {rows[k, 2]:g} m/s "
+                       f"is beyond any treadmill (|moment| <= {MAX_MOMENT_NM:g} N m, |speed| <= {MAX_SPEED_MPS:g} m/s)")
     t = rows[:, 0]
     back = np.flatnonzero(np.diff(t) < 0)
     if back.size:

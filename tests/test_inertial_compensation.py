@@ -175,3 +175,22 @@ def test_the_default_run_reads_the_packaged_trial_whatever_the_working_directory
     assert a["metrics"]["r2_pct"] == pytest.approx(72.08, abs=3.0)
     packaged = PACKAGED_TRIALS["Slow"]
     assert a["input_files"] == [{"path": str(packaged), "sha256": hashlib.sha256(packaged.read_bytes()).hexdigest()}]
+
+
+def test_a_corrupt_value_in_a_trial_file_is_bad_input_before_the_run(tmp_path, capsys):
+    """Seed-format file with one absurd sample: exit 2 at once, naming the line, and nothing written."""
+    import gzip
+
+    from leg_testbench.cli import main
+
+    lines = gzip.open(PACKAGED_TRIALS["Slow"], "rt").read().splitlines()
+    cells = lines[500].split("\t")
+    cells[1] = "1e300"
+    lines[500] = "\t".join(cells)
+    bad = tmp_path / "corrupt.txt"
+    bad.write_text("\n".join(lines) + "\n")
+    code = main(["run", "treadmill-compensation", "--set", f"calibration={bad}", "--set", f"trial={bad}",
+                 "--out", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and "line 501" in err
+    assert not (tmp_path / "out").exists()

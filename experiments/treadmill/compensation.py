@@ -202,9 +202,11 @@ class TreadmillCompensation(Experiment):
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         files = file_mode(p)
+        state: dict[str, Any] = {}
         if files is not None:
-            for path in set(files):  # bad input before the run, not after it
-                load_trial(path)
+            # the files' figures do not depend on the simulation: computed now, so that a file the
+            # fit cannot use is bad input before the run, not after it
+            state["compensation"] = compensate_files(*files, p)
             profile, inertia = as_profile(p["speed"]), 0.0
         else:
             perturbation_seed = seed + 1 if p["role"] == "calibration" else seed
@@ -219,7 +221,7 @@ class TreadmillCompensation(Experiment):
         probe = _PlateProbe(treadmill, p["moment_noise_nm"], noise_seed)
         return Setup(controllers={"belt": lambda ctx: BeltSetpoint(ctx.period)},
                      inputs=[BeltSetpointInput(profile, p["sample_period_s"])],
-                     devices=[treadmill, drive, probe], probes=[probe], files=sorted(set(files or ())))
+                     devices=[treadmill, drive, probe], probes=[probe], files=sorted(set(files or ())), state=state)
 
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
         if file_mode(p) is not None:
@@ -239,7 +241,7 @@ class TreadmillCompensation(Experiment):
 
     def metrics(self, run: RunContext) -> dict[str, Any]:
         result, rig, p, baseline = run.result, run.rig, run.params, run.baseline
-        c = self.compensation(result, p, baseline)
+        c = run.setup.state.get("compensation") or self.compensation(result, p, baseline)
         m = c.metrics()
         m["samples_compensated"] = int(c.moment.size)
         if file_mode(p) is None:
