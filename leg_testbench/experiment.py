@@ -286,7 +286,7 @@ def run_experiment(experiment: Experiment, *, out_dir: Path | None, overrides: M
                              controllers=controllers)
         baseline = comparison.runner().run(duration, comparison.setup.initial_qpos)
     run = prepared.context(result, baseline)
-    scored = result.trace.t.size and result.status not in ("controller_error", "interrupted")
+    scored = result.trace.t.size and result.status not in ("controller_error", "interrupted", "write_failed")
     metrics = experiment.metrics(run) if scored else {}
     metrics = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in metrics.items()}
     summary = {
@@ -312,7 +312,10 @@ def run_experiment(experiment: Experiment, *, out_dir: Path | None, overrides: M
             files = [p.name for p in experiment.plots(run, out_dir)]
         summary["files"] = sorted(files + [p.name for p in (recorder.paths.values() if recorder else [])]
                                   + ["summary.json"])
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default) + "\n")
+        try:
+            (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default) + "\n")
+        except OSError as exc:  # a full disk: the run's outcome is still printed and returned
+            summary["status"], summary["message"] = "write_failed", f"{out_dir / 'summary.json'}: {exc.strerror}"
     if out_dir is not None:
         summary["out_dir"] = str(out_dir)
     if keep_result:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -672,13 +673,46 @@ class Recorder:
             self.flush()
 
     def flush(self) -> None:
-        """Hand the buffered samples to the writers."""
+        """Hand the buffered samples to the writers. When the files cannot grow by another batch (a
+        full disk, a file-size limit), the run stops here with status ``write_failed``: the native
+        writers would otherwise only print an error per message and go on."""
         buf = self._buf
-        if buf is None or buf.n == 0:
+        if buf is None or buf.n == 0 or self.write_failure is not None:
             return
+        problem = self._no_room()
+        if problem is not None:
+            self.write_failure = problem
+            buf.take(self._layout)  # dropped: there is no room for it
+            from .errors import SimulationFailed
+
+            raise SimulationFailed("write_failed", problem)
         samples = buf.take(self._layout)
         for w in self._writers:
             w.write(samples)
+
+    write_failure: str | None = None
+    _sizes: dict[str, int] | None = None
+
+    def _no_room(self) -> str | None:
+        """Why another batch would not fit (free space, RLIMIT_FSIZE), or None."""
+        import resource
+
+        sizes = {k: (p.stat().st_size if p.exists() else 0) for k, p in self.paths.items()}
+        previous = self._sizes or {k: 0 for k in sizes}
+        self._sizes = sizes
+        growth = max([sizes[k] - previous.get(k, 0) for k in sizes] + [1 << 16])  # bytes per batch, >= 64 KiB
+        try:
+            stat = os.statvfs(self.out_dir)
+            free = stat.f_bavail * stat.f_frsize
+        except OSError:
+            free = None
+        if free is not None and free < 2 * growth * len(sizes):
+            return f"{self.out_dir}: only {free / 2**20:.1f} MiB free on the disk; the recording stopped here"
+        limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+        if limit != resource.RLIM_INFINITY and max(sizes.values(), default=0) + 2 * growth > limit:
+            return (f"{self.out_dir}: the recordings reach the file-size limit ({limit / 2**20:.1f} MiB, "
+                    f"ulimit -f); the recording stopped here")
+        return None
 
     def close(self) -> None:
         """Flush and close both files. Idempotent; safe after an exception mid-run."""
@@ -686,7 +720,8 @@ class Recorder:
             return
         self._closed = True
         try:
-            self.flush()
+            if self.write_failure is None:
+                self.flush()
         finally:
             self._close_writers()
 

@@ -78,3 +78,24 @@ def test_bad_run_inputs_exit_2_with_one_line(args, needle, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and needle in err, err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_file_size_limit_stops_the_run_at_once_with_readable_recordings(tmp_path):
+    """As a full disk would: one message, exit 1, status write_failed, both files readable."""
+    import resource
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 20, 1 << 20))  # ulimit -f 1024
+
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, "-m", "leg_testbench", "run", "int2bot-squat", "--duration", "60",
+                           "--out", str(out), "--quiet"], capture_output=True, text=True, timeout=300, preexec_fn=limit)
+    assert proc.returncode == 1
+    assert len(proc.stderr.strip().splitlines()) == 1 and "file-size limit" in proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "write_failed" and summary["sim_time_s"] < 60
+    for path in (out / "recording.rrd", out / "recording.mcap"):
+        assert path.stat().st_size < 1 << 20
+    assert rrd_verify(out / "recording.rrd") == 0
+    with open(out / "recording.mcap", "rb") as f:
+        assert sum(1 for _ in make_reader(f).iter_messages()) > 100
