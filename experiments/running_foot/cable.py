@@ -27,7 +27,10 @@ MTPJ grid (per-joint keys nb_mtpj_*, ankle unchanged), 45 runs, 20 s each: m {0.
 report of issue 4). Stable region: m α <= ~4 /s and m <= 0.1. Chosen m 0.05, α 80, δ1 1 (neighbours
 m 0.03 and δ1 3 give the same within 0.1°): ankle 3.91/3.61, MTPJ 4.10/4.54 vs PID 7.84/8.07 and
 4.66/4.64. Tuning effort: PID 18 runs with shared gains; Nussbaum 21 shared + 45 MTPJ runs, so the
-MTPJ comparison favours the law in effort (the PID got no per-joint grid).
+MTPJ comparison favours the law in effort (the PID got no per-joint grid). Issue 17 changed the stance
+MTPJ trajectory of the gait (the contact's value, MTPJ = foot pitch, peak 41.5° instead of 35°); with the
+gains unchanged the default run now gives ankle 4.03/3.72, MTPJ 4.36/4.74 vs PID 7.80/8.07 and 5.86/6.11
+(the grid was not rerun).
 
 Controller slot ``foot``: the same controller and inputs as ``running-foot-shoe-test``
 (:class:`leg_testbench.controllers.running_foot.RunningFootController`); here the protocol's shank

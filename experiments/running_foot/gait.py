@@ -3,11 +3,23 @@
 Gait (all figures estimates for running at ~3.5 m/s, shapes after Novacheck 1998, "The biomechanics of
 running", Gait & Posture 7: 77-95; model card): stride 0.70 s, contact 32 % of the stride (0.224 s);
 keypoints (phase of stride from initial contact, degrees) of the ankle (dorsiflexion +), the MTPJ
-(dorsiflexion +) and the foot's pitch to the ground (toes down +), joined by monotone cubics (PCHIP),
-so that the foot-flat segment stays flat. The shank pitch follows as foot pitch + ankle angle.
+(dorsiflexion +; in stance with the toes on the belt the contact's value replaces it, below) and the
+foot's pitch to the ground (toes down +), joined by monotone cubics (PCHIP), so that the foot-flat
+segment stays flat. The shank pitch follows as foot pitch + ankle angle.
 
 Stance: the foot rolls without slipping on the belt, which moves back at the belt speed: about the
-heel while toes-up, flat, then about the MTPJ; the ankle position follows from that. The load axis
+heel's sole point while toes-up, flat, then, heel rising, about the MTPJ axis with the toes flat on the
+belt; the ankle position follows from that. While the toes are flat (foot pitch φ > 0 in stance) the
+MTPJ reference is the one the contact allows, MTPJ dorsiflexion = φ (the toe segment at 0 pitch to the
+belt); a table value below φ would ask for the toes to be inside the belt (the table's 26° at toe-off
+against φ = 40°: 14°, an error the ground holds and the adaptive law integrates, issue 17). After toe-off
+a C1 cubic takes the MTPJ from the toe-off angle and rate back to the table at ``MTPJ_REJOIN_PHASE``;
+in swing the MTPJ is held no lower than keeps the front toe pads off the belt (the foot pitches on to
+55° while the toes unwind; the old reference dragged them 36 mm through the belt), that floor released
+at no more than the gait's peak MTPJ rate.
+In this model the MTPJ axis sits at the ankle's height (toes body of running_foot.xml), h above the belt
+when the toes are flat; rolling about the sole point under it, as before issue 17, would push flat toes
+h (1 - cos φ) into the belt (23 mm at 40°). The load axis
 ``shank_z`` is a spring (leg stiffness k); its reference is lowered by F(t)/k, with
 F(t) = F_peak sin(π t/T_c) the vertical force of a spring-mass runner of the loaded mass, whose impulse
 per contact is M g T/2: F_peak = π M g T / (4 T_c). Swing: cubic Hermite from toe-off to touchdown
@@ -32,7 +44,7 @@ from scipy.interpolate import PchipInterpolator
 from leg_testbench.control import SignalInfo, Slot
 from leg_testbench.controllers.running_foot import ACTUATORS, READS
 
-from .rig import ANKLE_HEIGHT
+from .rig import ANKLE_HEIGHT, PAD_RADIUS
 
 STRIDE_S = 0.70
 CONTACT_FRACTION = 0.32
@@ -42,8 +54,11 @@ ANKLE_KEYS = ((0.0, 3.0), (0.04, -2.0), (0.16, 18.0), (0.26, 5.0), (0.32, -18.0)
 MTPJ_KEYS = ((0.0, 10.0), (0.05, 0.0), (0.16, 0.0), (0.29, 35.0), (0.34, 20.0), (0.5, 12.0), (0.8, 10.0))
 FOOT_PITCH_KEYS = ((0.0, -10.0), (0.05, 0.0), (0.16, 0.0), (0.32, 40.0), (0.45, 55.0), (0.7, 15.0), (0.9, -5.0))
 HEEL_X, MTPJ_X, HEEL_TO_MTPJ = -0.05, 0.14, 0.19  # sole points the foot rolls over, from the ankle [m]
+TOE_PAD_X_MAX = 0.04  # the front toe pads, ahead of the MTPJ axis [m] (running_foot.xml)
 TOUCHDOWN_VZ = -0.5
+MTPJ_REJOIN_PHASE = 0.5  # after toe-off the MTPJ reference blends back to MTPJ_KEYS by this phase (estimate)
 LIFT_M = 0.06
+LOAD_AXIS_VELOCITY = ("reference", "path")  # what reference/shank_z_velocity is (RunningGait docstring)
 
 
 def _periodic_pchip(keys, period: float = 1.0) -> PchipInterpolator:
@@ -54,13 +69,21 @@ def _periodic_pchip(keys, period: float = 1.0) -> PchipInterpolator:
 
 
 class RunningGait:
-    """One stride of references tabulated at ``dt``; ``index(t)`` picks the sample at t mod T."""
+    """One stride of references tabulated at ``dt``; ``index(t)`` picks the sample at t mod T.
+
+    ``load_axis_velocity``: ``reference`` (default) gives the load axis the time derivative of its
+    reference z - F/k, so the servo's velocity lead adds its damping times F'/k to the force it applies
+    (F + b F'/k: +0.69 BW at touchdown with the default leg, 400 N s/m and 20 kN/m); ``path`` gives it the
+    kinematic path's velocity ż only, so that it applies F(t) plus the leg's spring-damper about the path
+    (issue 17, model card)."""
 
     names = ("ankle", "mtpj", "shank_pitch", "shank_x", "shank_z")
 
     def __init__(self, speed: float, shoe_thickness: float, loaded_mass: float, leg_stiffness: float,
                  stride: float = STRIDE_S, contact_fraction: float = CONTACT_FRACTION, dt: float = 0.001,
-                 x_touchdown: float | None = None):
+                 x_touchdown: float | None = None, load_axis_velocity: str = "reference"):
+        if load_axis_velocity not in LOAD_AXIS_VELOCITY:
+            raise ValueError(f"load_axis_velocity must be one of {LOAD_AXIS_VELOCITY}, got {load_axis_velocity!r}")
         self.stride, self.dt = stride, dt
         self.contact = contact_fraction * stride
         n = int(round(stride / dt))
@@ -79,15 +102,27 @@ class RunningGait:
         for i in np.flatnonzero(stance):
             phi = pitch[i]
             ground = x0 - speed * t[i]  # the heel's ground point, moving with the belt
-            if phi <= 0.0:  # rolling on the heel
-                px, pz, gx = HEEL_X, -h, ground
-            else:  # rolling on the MTPJ (flat before: the MTPJ point is HEEL_TO_MTPJ ahead)
-                px, pz, gx = MTPJ_X, -h, ground + HEEL_TO_MTPJ
-            # ankle = ground point - R(φ) p, R rotates about +y by φ (toes down +)
+            if phi <= 0.0:  # rolling on the heel: the heel's sole point is the pivot on the belt
+                px, pz, gx, gz = HEEL_X, -h, ground, 0.0
+            else:  # toes flat on the belt, the foot pivoting about the MTPJ axis (h above the belt, HEEL_TO_MTPJ ahead)
+                px, pz, gx, gz = MTPJ_X, 0.0, ground + HEEL_TO_MTPJ, h
+                mtpj[i] = phi  # toes flat: MTPJ dorsiflexion = foot pitch (toe segment at 0 pitch to the belt)
+            # ankle = pivot - R(φ) p, R rotates about +y by φ (toes down +)
             c, s = math.cos(phi), math.sin(phi)
             x[i] = gx - (c * px + s * pz)
-            z[i] = 0.0 - (-s * px + c * pz)
+            z[i] = gz - (-s * px + c * pz)
         i_to = int(np.flatnonzero(stance)[-1])
+        # MTPJ after toe-off: a C1 cubic from the toe-off angle and rate (the foot pitch's) back to the
+        # swing table at MTPJ_REJOIN_PHASE (the table's value and slope there)
+        if pitch[i_to] > 0.0:
+            table = _periodic_pchip(MTPJ_KEYS)
+            i_join = int(round(MTPJ_REJOIN_PHASE * stride / dt))
+            T_b = (i_join - i_to) * dt
+            m0 = (pitch[i_to] - pitch[i_to - 1]) / dt * T_b
+            m1 = float(table(MTPJ_REJOIN_PHASE, 1)) / stride * T_b
+            for i in range(i_to + 1, i_join):
+                mtpj[i] = _hermite((t[i] - t[i_to]) / T_b, pitch[i_to], mtpj[i_join], m0, m1)
+        self.toes_flat = stance & (pitch > 0.0)
         xs, zs = x[stance], z[stance]
         vx_to = (xs[-1] - xs[-2]) / dt
         vz_to = (zs[-1] - zs[-2]) / dt
@@ -98,6 +133,21 @@ class RunningGait:
             s_ = (t[i] - t[i_to]) / (T_sw + dt)
             x[i] = _hermite(s_, x[i_to], xs0, vx_to * T_sw, -speed * T_sw)
             z[i] = _hermite(s_, z[i_to], zs0, vz_to * T_sw, TOUCHDOWN_VZ * T_sw) + LIFT_M * math.sin(math.pi * s_) ** 2
+        # swing: the MTPJ no lower than keeps the front toe pads off the belt (toe pitch ψ = φ - MTPJ at most
+        # ψ_max with (h - r) cos ψ + x_t sin ψ <= z_axis - r, the MTPJ axis at z_axis = z - MTPJ_X sin φ)
+        r_pad = PAD_RADIUS
+        R_t = math.hypot(h - r_pad, TOE_PAD_X_MAX)
+        theta = math.atan2(TOE_PAD_X_MAX, h - r_pad)
+        # (a branch that ends where the pads clear at every ψ; the floor is then released at no more than
+        # the gait's peak MTPJ rate, so the reference stays continuous)
+        table_rate = float(np.max(np.abs(np.gradient(mtpj, dt))))
+        floor = -math.inf
+        for i in np.flatnonzero(swing):
+            a = z[i] - MTPJ_X * math.sin(pitch[i]) - r_pad
+            floor -= table_rate * dt
+            if a < R_t:
+                floor = max(floor, pitch[i] - max(0.0, theta - math.acos(max(-1.0, a / R_t))))
+            mtpj[i] = max(mtpj[i], floor)
         # the load axis: reference lowered by F(t)/k in stance
         self.force_peak = math.pi * loaded_mass * 9.81 * stride / (4.0 * self.contact)
         force = np.where(stance, self.force_peak * np.sin(np.pi * np.clip(t / self.contact, 0, 1)), 0.0)
@@ -105,6 +155,9 @@ class RunningGait:
         shank_pitch = pitch + ankle
         q = np.column_stack([ankle, mtpj, shank_pitch, x, z_ref])
         qd = (np.roll(q, -1, axis=0) - np.roll(q, 1, axis=0)) / (2 * dt)
+        if load_axis_velocity == "path":
+            # the load axis' velocity input: the kinematic path's (z), not the F/k lowering's
+            qd[:, 4] = (np.roll(z, -1) - np.roll(z, 1)) / (2 * dt)
         self.q, self.qd = q, qd
         # per-tick lookups as Python floats (numpy scalar indexing costs more than the arithmetic)
         self.rows = [tuple(a) + tuple(b) for a, b in zip(q.tolist(), qd.tolist())]
@@ -135,9 +188,11 @@ def reference_inputs(hold: Mapping[str, float] | None = None) -> tuple[SignalInf
     for axis in RunningGait.names:
         what = (f"held at {hold[axis]:g} {_UNITS[axis]}: {_WHAT[axis]}" if axis in hold
                 else f"gait reference: {_WHAT[axis]}")
+        rate = (f"time derivative of reference/{axis}" if axis != "shank_z" else
+                "time derivative of reference/shank_z (load_axis_velocity = path: of the kinematic path, "
+                "without the F/k lowering)")
         out += [SignalInfo(f"reference/{axis}", _UNITS[axis], description=what),
-                SignalInfo(f"reference/{axis}_velocity", f"{_UNITS[axis]}/s",
-                           description=f"time derivative of reference/{axis}")]
+                SignalInfo(f"reference/{axis}_velocity", f"{_UNITS[axis]}/s", description=rate)]
     return tuple(out)
 
 

@@ -5,7 +5,9 @@ the seed's wear-trial speed; the seed's running range is 8-12 km/h). The shank m
 running gait of :class:`experiments.running_foot.gait.RunningGait`: in stance the foot rolls on the
 belt *with* the belt (heel, flat, then about the MTPJ), so the sole does not slide on the belt; the
 load axis ``shank_z`` (a spring of the runner's leg stiffness) is lowered by the spring-mass force
-profile of the loaded body mass. The ankle and the MTPJ follow their running-gait angles through the
+profile of the loaded body mass (``load_axis_velocity``: whether the servo's velocity lead also
+differentiates that lowering, adding b F'/k to the force, the default, or follows the path's velocity
+only, ``path``; model card, issue 17). The ankle and the MTPJ follow their running-gait angles through the
 Bowden cables under the adaptive law (``law = nussbaum``, the defaults of ``running-foot-cable``; its
 module docstring documents their choice) or the PID.
 
@@ -36,7 +38,10 @@ the run does; body weight BW = ``loaded_mass_kg`` g):
 * ``contact_time_s``: time Fz stays above ``contact_threshold_n``;
 * ``peak_pressure_<region>_kpa``: the highest pad pressure in the region over the analysed steps;
 * ``ankle_rms_error_deg``, ``mtpj_rms_error_deg``: joint tracking (true angle - reference) from
-  ``settle_s`` on (the input ``reference/<joint>``); ``steps_analysed``.
+  ``settle_s`` on (the input ``reference/<joint>``); ``steps_analysed``;
+* ``mtpj_rms_error_early_deg`` (2-4 s) and ``mtpj_rms_error_late_deg`` (the run's last 2 s): the MTPJ
+  error early and late in the run, to show whether the adaptive law drifts (NaN when the run is shorter
+  than 4 s, resp. 6 s, so that the two windows do not overlap).
 
 Plot ``shoe_pressure.png``: vertical GRF [BW], per-region pressure over time, and the sole's pressure
 map at the impact peak and at the peak GRF of the last analysed step.
@@ -63,6 +68,8 @@ from .gait import (CONTACT_FRACTION, FOOT_SLOT, REFERENCE_INPUTS, STRIDE_S, Gait
 from .rig import PAD_AREA, REGIONS, pad_names, shoe
 
 JOINTS = ("ankle", "mtpj")
+EARLY_WINDOW_S = (2.0, 4.0)  # mtpj_rms_error_early_deg (issue 17)
+LATE_WINDOW_S = 2.0  # mtpj_rms_error_late_deg: the run's last 2 s
 
 
 class SoleLoad:
@@ -135,17 +142,20 @@ class RunningFootShoeTest(Experiment):
     inputs = REFERENCE_INPUTS
     main_signals = ("probes/sole_load", "true/ankle", "true/mtpj")
     main_metrics = ("impact_peak_bw", "loading_rate_bw_per_s", "peak_vertical_grf_bw", "ankle_rms_error_deg",
-                    "mtpj_rms_error_deg")
+                    "mtpj_rms_error_deg", "mtpj_rms_error_early_deg", "mtpj_rms_error_late_deg")
     params = CONTROL_PARAMS + (
         Param("settle_s", 0.6, "s", "steps starting before this are not analysed (first touchdown transient)", 0.0, 1e3),
         Param("contact_threshold_n", 20.0, "N", "vertical GRF above which the foot is in contact", 1.0, 1e3),
         Param("impact_window_s", 0.06, "s", "window after touchdown in which the impact peak is sought", 0.005, 0.2),
+        Param("load_axis_velocity", "reference", "", "velocity input of the load axis: of its reference z - F/k "
+              "(the servo then adds b F'/k to F) or of the kinematic path (applies F; issue 17, model card)",
+              choices=("reference", "path")),
     )
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         rp = rig.params
         gait = RunningGait(rp["treadmill_speed_kmh"] / 3.6, shoe(rp)["shoe_thickness_m"], rp["loaded_mass_kg"],
-                           rp["leg_stiffness_n_per_m"])
+                           rp["leg_stiffness_n_per_m"], load_axis_velocity=p["load_axis_velocity"])
         sole = SolePressure(rig.model, {r: pad_names(rig.model, r) for r in REGIONS}, PAD_AREA)
         k0 = gait.n - 1  # start at the end of swing, just before touchdown
         q0 = gait.q[k0]
@@ -178,6 +188,20 @@ class RunningFootShoeTest(Experiment):
         for joint in JOINTS:
             err = tr[f"true/{joint}"][w] - tr[f"reference/{joint}"][w]
             m[f"{joint}_rms_error_deg"] = float(np.degrees(np.sqrt(np.mean(err ** 2)))) if err.size else math.nan
+        # MTPJ error early (2-4 s) and late (the last 2 s; only when that window starts at or after 4 s): a
+        # law that integrates an error the ground holds shows a late RMS above the early one
+        dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+        t_end = float(t[-1]) + dt if len(t) else 0.0  # the run's end (the last sample covers one period)
+        err = tr["true/mtpj"] - tr["reference/mtpj"]
+
+        def rms(lo: float, hi: float) -> float:
+            w = (t >= lo - 1e-9) & (t < hi - 1e-9)
+            return float(np.degrees(np.sqrt(np.mean(err[w] ** 2)))) if w.any() else math.nan
+
+        lo, hi = EARLY_WINDOW_S
+        m["mtpj_rms_error_early_deg"] = rms(lo, hi) if t_end >= hi - 1e-9 else math.nan
+        late = t_end - LATE_WINDOW_S
+        m["mtpj_rms_error_late_deg"] = rms(late, t_end) if late >= hi - 1e-9 else math.nan
         m["belt_speed_mps"] = rig.params["treadmill_speed_kmh"] / 3.6
         return m
 
