@@ -8,14 +8,21 @@ import pytest
 
 from leg_testbench.registry import get_experiment
 from leg_testbench.experiments.hip_robot.reference import vertical_reference_m
-from leg_testbench.experiments.hip_robot.tracking import protocol_duration, roll_over_events, run_once, stride_windows
+from leg_testbench.experiments.hip_robot.reference import ReferenceInput, build_reference
+from leg_testbench.experiments.hip_robot.tracking import (contact_phase, grf_metrics, initial_pose, protocol_duration,
+                                                          roll_over_events, run_once, stride_windows)
+from leg_testbench.controllers.hip_robot_tracking import HipRobotController
+from leg_testbench.experiments.hip_robot.rig import safety_check
+from leg_testbench.sensing import SensorSuite
+from leg_testbench.sim import Runner
 from leg_testbench.registry import get_rig
 from leg_testbench.experiments.hip_robot.rig import SoleContactProbe, from_seed_vertical, linear_reflected_mass, to_seed_vertical
 from leg_testbench.cli import main
 from leg_testbench.experiment import prepare, run_experiment
 from leg_testbench.rig import Rig
 
-CENTRE = 0.177  # carriage drop that the calibration finds for the default rig (about 177 mm)
+CENTRE = 0.187  # carriage drop that the calibration finds for the default rig (0.18703 m, seed 0)
+SEED_STANCE_KNEE = 0.74  # rad, the robot's stance knee flexion on hardware (seed §3.5, Fig. 13)
 
 
 def test_rig_figures_follow_the_tables():
@@ -53,8 +60,12 @@ def test_walks_the_prosthesis_with_stance_and_swing(walk):
     stride = stride_windows(table, tr.t)[2]
     load = tr["sensors/load_cell"][stride]
     assert 500 < load.max() < 1100  # near the reference peak of 763 N at the calibrated centre
-    assert np.mean(load > 20) < 0.64  # the passive leg's stance is shorter than the reference's (seed §3.5)
-    swing = np.mod(np.interp(tr.t, table.t, table.tau), table.cycle.period) > 0.85 * table.cycle.period
+    # with the S-N-S stance control and the contact-and-peak centre the stance lasts as long as the
+    # reference's (0.64 of the stride) to within 0.1
+    assert abs(np.mean(load > 20) - table.cycle.stance_fraction) < 0.1
+    # late swing, up to 5 % before the reference heel strike (the prosthesis' heel lands ~3 % early)
+    phase = np.mod(np.interp(tr.t, table.t, table.tau), table.cycle.period) / table.cycle.period
+    swing = (phase > 0.85) & (phase < 0.95)
     assert abs(np.mean(tr["sensors/load_cell"][stride & swing])) < 20  # foot in the air: only its own weight
     error_mm = 1000 * (tr["true/vertical"] - vertical_reference_m(tr["reference/vertical"]))[stride]
     assert np.sqrt(np.mean(error_mm**2)) < 2.0
@@ -75,9 +86,6 @@ def test_sole_contact_probe_carries_the_load(walk):
     assert total[i] == pytest.approx(load[i], rel=0.15)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 5: with the able-bodied reference and the peak-GRF centre the foot "
-                   "first loads at ~31 % of the cycle on the forefoot; the heel does not strike (model card, "
-                   "Known limits)")
 def test_heel_strikes_first_and_toe_leaves_last(walk):
     # every stance of the default walk: the heel keel loads before the forefoot (heel strike) and
     # unloads before it (toe-off from the forefoot), contact starting near the reference heel strike
@@ -92,6 +100,50 @@ def test_heel_strikes_first_and_toe_leaves_last(walk):
         assert s["heel_off"] < s["fore_off"] - 0.02  # the forefoot carries the last 20 ms or more
         phase = np.mod(np.interp(s["start"], table.t, table.tau) / table.cycle.period + 0.5, 1.0) - 0.5
         assert abs(phase) < 0.08  # initial contact within 8 % of the cycle of the reference heel strike
+
+
+def _walk_metrics(perturb: float) -> dict:
+    # the experiment's metrics over four analysed strides (two settling strides, as the default run),
+    # the thigh's initial angle perturbed by `perturb` rad
+    experiment = get_experiment("hip-robot-tracking")
+    prepared = prepare(experiment, {"calibrate_centre": False, "centre_drop": CENTRE}, 0, 3.0)
+    rig, p = prepared.rig, prepared.params
+    cycle = prepared.setup.state["table"].cycle
+    duration = protocol_duration(cycle, p, 6)
+    table = build_reference(cycle, p, duration, rig.definition.control_period)
+    runner = Runner(rig, HipRobotController.from_params({**rig.params, **p}, rig.constants, rig.definition.control_period),
+                    sensors=SensorSuite(rig.model, rig.sensor_specs, rig.definition.control_period, seed=0),
+                    devices=rig.devices, safety=safety_check(rig.model, rig.params),
+                    probes=(SoleContactProbe(rig.model),), inputs=(ReferenceInput(table),))
+    q0 = initial_pose(table)
+    q0["thigh"] += perturb
+    result = runner.run(duration, q0)
+    assert result.status == "ok"
+    return grf_metrics(result, table, p)
+
+
+@pytest.mark.parametrize("perturb", [0.0, 1e-9])
+def test_calibrated_walk_meets_the_seed_figures(perturb):
+    # issue 17 targets at the calibrated centre, also with the initial state perturbed by 1e-9:
+    # heel-first loading in >= 80 % of stances, stance fraction within 0.1 of the reference's,
+    # stance knee flexion within 0.15 rad of the seed's 0.74 rad
+    m = _walk_metrics(perturb)
+    assert m["strides_analysed"] == 4 and m["stances"] >= 4
+    assert m["heel_strike_first_pct"] >= 80.0
+    assert abs(m["stance_fraction"] - m["reference_stance_fraction"]) <= 0.1
+    assert abs(m["stance_knee_flexion_rad"] - SEED_STANCE_KNEE) <= 0.15
+
+
+def test_contact_phase_is_the_start_of_the_stance_that_carries_the_peak():
+    # the calibration's contact timing: a heel tap at -3 % of the cycle that lifts off again does not
+    # count; the stance carrying the peak starts at +10 %
+    period = 1.0
+    t = np.arange(-0.2, 1.0, 0.001)
+    load = np.where((t > -0.03) & (t < 0.05), 100.0, 0.0) + np.where((t > 0.10) & (t < 0.60), 700.0, 0.0)
+    window = t >= 0.0
+    assert contact_phase(load, t, window, period) == pytest.approx(0.10, abs=0.002)
+    load[(t >= 0.05) & (t <= 0.10)] = 300.0  # a continuous stance from the heel tap
+    assert contact_phase(load, t, window, period) == pytest.approx(-0.03, abs=0.002)
 
 
 @pytest.mark.parametrize("override, reason", [({"max_load": 100.0}, "excessive load"),

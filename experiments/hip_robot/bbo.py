@@ -13,7 +13,8 @@ two settling strides, then the cost of eq. 4.5 (RMS GRF error over the reference
 stride) averaged over three strides. A candidate that trips a safety limit gets the optimiser's
 FAILED_COST; the all-zero candidate is always evaluated first (it is each phase's x0). The
 evaluations run in parallel through the optimiser's local backend (a process pool, ``workers``);
-simulation is deterministic for a seed, so a candidate seen before (an elite) is not rerun.
+simulation is deterministic for a seed, so a candidate seen before (an elite) is not rerun. On an
+interactive terminal a progress bar counts the campaign's candidates (phase, generation, best cost).
 
 The experiment's own (recorded) run replays the final reference over the same protocol; its
 metrics and plots compare it with the original reference. The optimisation and the comparison run
@@ -26,12 +27,14 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, RunContext, Setup
@@ -69,7 +72,7 @@ BBO_PARAMS = (
 
 def _run_phase(backend, names: tuple[str, ...], bounds: Mapping[str, tuple[float, float]], x0: np.ndarray,
                fixed: Mapping[str, float], population: int, generations: int, p: Mapping[str, Any], seed: int,
-               cache: dict) -> dict[str, Any]:
+               cache: dict, bar=None, label: str = "") -> dict[str, Any]:
     space = ParameterSpace.from_bounds({n: bounds[n] for n in names})
     opt = make_optimizer("bbo", space, population, seed=seed, x0=x0, elites=p["elites"], mutation=p["mutation"])
     history, evaluations, failed = [], 0, 0
@@ -94,6 +97,9 @@ def _run_phase(backend, names: tuple[str, ...], bounds: Mapping[str, tuple[float
         history.append({"generation": opt.generation - 1, "costs": costs.tolist(), "best_cost": float(opt.best_cost),
                         "mean_cost": float(np.mean(costs[ok])) if ok.any() else None,
                         "n_evaluated": len(tasks), "wall_s": time.perf_counter() - t0})
+        if bar is not None:
+            bar.set_postfix_str(f"phase {label} gen {opt.generation}/{generations} best {opt.best_cost:.1f} N")
+            bar.update(len(x))
     first = history[0]["costs"][0]  # x0: the all-zero (or inherited) candidate, always row 0 of generation 0
     return {"best": space.to_dict(opt.best_x), "best_cost": float(opt.best_cost), "initial_cost": float(first),
             "history": history, "evaluations": evaluations, "failed": failed}
@@ -132,23 +138,28 @@ class HipRobotBBO(Experiment):
         backend = make_backend("local", spec, workers)
         phases: dict[str, dict[str, Any]] = {}
         wall0 = time.perf_counter()
+        sizes = [(p["population"] or PHASES[k][0]) * (p["generations"] or PHASES[k][1]) for k in PHASES]
+        # progress of the campaign (candidates, cached elites included) on an interactive terminal
+        bar = tqdm(total=sum(sizes), desc=self.name, unit="candidates", file=sys.stderr, leave=False,
+                   disable=not sys.stderr.isatty())
         try:
             pop, gens, bounds = PHASES["1.1"]
             phases["1.1"] = _run_phase(backend, BIAS_NAMES, bounds, np.zeros(2), {}, p["population"] or pop,
-                                       p["generations"] or gens, p, seed, {})
+                                       p["generations"] or gens, p, seed, {}, bar, "1.1")
             pop, gens, bounds = PHASES["1.2"]
             x0 = np.array([phases["1.1"]["best"][n] for n in BIAS_NAMES])
             x0 = np.clip(x0, [bounds[n][0] for n in BIAS_NAMES], [bounds[n][1] for n in BIAS_NAMES])
             phases["1.2"] = _run_phase(backend, BIAS_NAMES, bounds, x0, {}, p["population"] or pop,
-                                       p["generations"] or gens, p, seed + 1, {})
+                                       p["generations"] or gens, p, seed + 1, {}, bar, "1.2")
             bias_phase = min(("1.1", "1.2"), key=lambda k: phases[k]["best_cost"])
             biases = phases[bias_phase]["best"]
             pop, gens, _ = PHASES["2"]
             bound = p["phase2_bound"]
             phases["2"] = _run_phase(backend, DELTA_NAMES, {n: (-bound, bound) for n in DELTA_NAMES},
                                      np.zeros(N_FOURIER), biases, p["population"] or pop, p["generations"] or gens,
-                                     p, seed + 2, {})
+                                     p, seed + 2, {}, bar, "2")
         finally:
+            bar.close()
             backend.close()
         wall = time.perf_counter() - wall0
         evaluations = sum(ph["evaluations"] for ph in phases.values())

@@ -5,7 +5,7 @@ Figures: Tables I-II (components), IV-V (stage models), eq. 2.1-2.8; everything 
 estimate or from ../shared/reference/devices.md, listed in models/hip_robot/README.md.
 
 Devices owned by the rig: the treadmill belt and the knee's hydraulic damper
-(:class:`leg_testbench.prosthesis.HydraulicKneeDamper`). Safety (§3.4) is
+(:class:`leg_testbench.prosthesis.HydraulicKneeDamper`, with the Mauch S-N-S stance control). Safety (§3.4) is
 :func:`safety_check`: limit switches (travel), amplifier velocity and acceleration limits, the
 excessive-load trigger and knee hyperextension, each ending the run with ``safety_stop``.
 
@@ -75,6 +75,17 @@ def from_seed_vertical(y: float) -> float:
 PARAMS = (
     Param("knee_flexion_damping", 1.5, "N m s/rad", "hydraulic knee: flexion resistance setting (estimate)", 0.0, 100.0),
     Param("knee_extension_damping", 0.75, "N m s/rad", "hydraulic knee: extension resistance setting (estimate)", 0.0, 100.0),
+    Param("knee_stance_damping", 26.2, "N m s/rad", "S-N-S stance control: flexion resistance in stance mode, 0 = swing "
+          "control only (estimate: 3R60 template stance cylinder 65579 N s/m at a 20 mm lever, devices.md 3.1)", 0.0, 1000.0),
+    Param("knee_stance_release", 20.0, "N m", "S-N-S stance control: hyperextension moment on the extension stop that "
+          "switches the knee to swing mode (estimate, model card)", 0.01, 1000.0),
+    Param("knee_stance_release_load", 100.0, "N", "S-N-S stance control: the release needs the shank loaded at least "
+          "this much (load cell, compression; estimate: the toe-loaded knee, well above swing's inertial loads)",
+          0.0, 5000.0),
+    Param("knee_swing_flexion", 0.2, "rad", "S-N-S stance control: swing flexion after which a return to the stop "
+          "re-engages stance mode (estimate)", 0.01, 2.0),
+    Param("knee_stance_reset", 0.02, "rad", "S-N-S stance control: knee angle from the stop at which stance mode "
+          "re-engages in terminal swing (estimate)", 0.0, 0.5),
     Param("knee_damper_exponent", 1, "", "1: viscous, 2: orifice (torque ~ speed²)", 1, 2),
     Param("knee_assist_stiffness", 7.5, "N m/rad", "extension-assist spring (estimate: 3R60 template k_swing "
           "18750 N/m at a 20 mm lever, devices.md 3.1)", 0.0, 200.0),
@@ -162,7 +173,10 @@ def devices(p: Mapping[str, Any]) -> tuple:
     return (
         Treadmill(p["treadmill_speed"]),
         HydraulicKneeDamper("knee", "knee_damper", p["knee_flexion_damping"], p["knee_extension_damping"],
-                            exponent=int(p["knee_damper_exponent"])),
+                            exponent=int(p["knee_damper_exponent"]), stance_flexion_damping=p["knee_stance_damping"],
+                            stance_release_moment=p["knee_stance_release"], swing_flexion=p["knee_swing_flexion"],
+                            stance_reset_angle=p["knee_stance_reset"], load_sensor="load_cell_force",
+                            load_component=2, load_scale=-1.0, stance_release_load=p["knee_stance_release_load"]),
     )
 
 

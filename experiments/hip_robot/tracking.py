@@ -1,8 +1,9 @@
 """``hip-robot-tracking``: the hip robot walks the passive prosthesis on the treadmill (seed §3.5).
 
-Protocol: the centre of oscillation is lowered until the peak load-cell force of a stride matches
-the reference's peak shank force (bisection over short runs, as the seed lowered it with a dSpace
-slider), then the robot walks ``duration`` seconds (default about 11 strides) with the two
+Protocol: the centre of oscillation is lowered until, in a stride, the foot is loaded by the
+reference heel strike and the peak load-cell force reaches the reference's peak shank force
+(foot contact timing and peak force together; steps then a bisection over short runs, as the seed
+lowered it with a dSpace slider), then the robot walks ``duration`` seconds (default about 11 strides) with the two
 sliding-mode loops tracking the periodic references (thigh angle, vertical hip displacement).
 
 Metrics, over the strides after ``settle_strides``: ``rms_error_vertical_mm``,
@@ -39,7 +40,8 @@ from .rig import RIG as _RIG  # aliased: a module-level RIG would be found as a 
 from .rig import SoleContactProbe, safety_check
 
 PROTOCOL_PARAMS = (
-    Param("calibrate_centre", True, "", "lower the centre of oscillation until peak GRF matches the reference (§3.5)"),
+    Param("calibrate_centre", True, "", "lower the centre of oscillation until the foot is loaded by the reference heel "
+          "strike and the peak GRF reaches the reference peak (§3.5)"),
     Param("calibration_low", 0.10, "m", "calibration: first (highest) centre, as carriage drop", 0.0, 0.3048),
     Param("calibration_high", 0.26, "m", "calibration: lowest centre tried", 0.0, 0.3048),
     Param("calibration_step", 0.01, "m", "calibration: lowering step before the final bisection", 1e-4, 0.1),
@@ -86,40 +88,61 @@ def stride_windows(table: ReferenceTable, t: np.ndarray) -> dict[int, np.ndarray
     return {n: stride == n for n in range(1, last_full + 1)}
 
 
-def calibrate_centre(rig: Rig, p: Mapping[str, Any], cycle, seed: int) -> tuple[float, list[tuple[float, float]]]:
-    """Carriage drop at which the peak load-cell force of stride 2 equals the reference peak (§3.5)."""
+def contact_phase(load: np.ndarray, t: np.ndarray, window: np.ndarray, period: float) -> float:
+    """Start of the load-cell stance that carries the stride's peak, as a cycle fraction from the
+    stride's reference heel strike (the window's first sample): < 0 is before it; NaN if unloaded."""
+    if not window.any():
+        return math.nan
+    peak_t = float(t[window][np.argmax(load[window])])
+    for s in roll_over_events(load, np.zeros_like(load), t):
+        if s["start"] <= peak_t <= s["end"]:
+            return (s["start"] - float(t[window][0])) / period
+    return math.nan
+
+
+def calibrate_centre(rig: Rig, p: Mapping[str, Any], cycle, seed: int) -> tuple[float, list[tuple[float, float, float]]]:
+    """Highest carriage drop at which, in stride 2, the foot is on the belt by the reference heel
+    strike (the load-cell stance that carries the peak begins no later) and the peak load-cell force
+    reaches the reference peak (§3.5: lowered until the peaks match)."""
     target = float(np.max(cycle.shank_force(np.linspace(0.0, cycle.period, 2000))))
     lo, hi = p["calibration_low"], p["calibration_high"]
     duration = protocol_duration(cycle, p, 2)
-    trials: list[tuple[float, float]] = []
+    trials: list[tuple[float, float, float]] = []
     base = {**p, **{f"delta_a{k}": 0.0 for k in range(1, N_FOURIER + 1)}, "thigh_bias": 0.0, "vertical_bias": 0.0}
 
-    def peak(drop: float) -> float:
+    def reached(drop: float) -> bool:
         result, table = run_once(rig, {**base, "centre_drop": drop}, cycle, duration, seed)
         if result.status != "ok":
-            return math.inf  # a stop while lowering: too low
-        window = stride_windows(table, result.trace.t).get(2)
-        value = float(np.max(result.trace["sensors/load_cell"][window])) if window is not None and window.any() else 0.0
-        trials.append((drop, value))
-        return value
+            trials.append((drop, math.inf, math.nan))
+            return True  # a stop while lowering: too low
+        tr = result.trace
+        window = stride_windows(table, tr.t).get(2)
+        load = tr["sensors/load_cell"]
+        if window is None or not window.any():
+            trials.append((drop, 0.0, math.nan))
+            return False
+        value = float(np.max(load[window]))
+        phase = contact_phase(load, tr.t, window, cycle.period)
+        trials.append((drop, value, phase))
+        return value >= target and phase <= 0.0
 
-    # Lower in steps (the seed's slider) until the peak passes the target, then bisect that step:
-    # lowering further makes the passive knee buckle and the peak fall again, so a plain
-    # bisection over the whole range could settle on the far side.
+    # Lower in steps (the seed's slider) until both hold, then bisect that step. Lowering makes
+    # contact earlier and the peak larger, so the first step that meets both brackets the centre;
+    # a plain bisection over the whole range could settle where the knee buckles instead.
     step = p["calibration_step"]
     drop = lo
-    while peak(drop) < target:
+    while not reached(drop):
         if drop >= hi:
             return hi, trials  # never reached: lowest centre
         lo, drop = drop, min(drop + step, hi)
     hi = drop
     while hi - lo > 2e-4:
         mid = 0.5 * (lo + hi)
-        if peak(mid) > target:
+        if reached(mid):
             hi = mid
         else:
             lo = mid
-    return 0.5 * (lo + hi), trials
+    return hi, trials  # the highest centre tried that meets both
 
 
 def _rms(x: np.ndarray) -> float:
@@ -236,7 +259,7 @@ class HipRobotTracking(Experiment):
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         cycle = reference_cycle(p)
         params = dict(p)
-        calibration: list[tuple[float, float]] = []
+        calibration: list[tuple[float, float, float]] = []
         if p["calibrate_centre"]:  # protocol, with the shipped controller (as the seed did, §3.5)
             params["centre_drop"], calibration = calibrate_centre(rig, params, cycle, seed)
         period = rig.definition.control_period
