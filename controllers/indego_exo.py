@@ -15,8 +15,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from leg_testbench.controllers.vmr import DelayLine, VMRKneeHipParams, knee_hip_stimulation
-from leg_testbench.muscles import VMRMuscles, vmr_leg_muscles
+from leg_testbench.controllers.vmr import (DelayLine, ReferencedVMRMuscles, VMRKneeHipParams, gh_referenced_muscles,
+                                          knee_hip_stimulation)
 from leg_testbench.muscles.params import VMRParams
 
 STANCE_N = 20.0  # stance threshold on the FSR sum / the other foot's load [N] (estimate; FSR noise 2 N)
@@ -43,16 +43,14 @@ class PassiveExo:
         return {}
 
 
-def knee_hip_muscles() -> VMRParams:
-    """VAS, HAM, GAS from the shared VMR set; GLU and HFL (not in it) from the Geyer–Herr table
-    (reference §2: F_max 1500 / 2000 N, l_opt 0.11 m, slack 0.13 / 0.10 m, constant hip arm 0.10 m)."""
-    base = vmr_leg_muscles(("VAS", "HAM", "GAS"))
-    f_max = np.concatenate([base.f_max, [1500.0, 2000.0]])
-    l_opt = np.concatenate([base.l_opt, [0.11, 0.11]])
-    slack = np.concatenate([base.see_slack, [0.13, 0.10]])
-    d = np.vstack([base.d, [[-0.10, 0.0, 0.0], [0.10, 0.0, 0.0]]])
-    return base.with_(names=base.names + ("GLU", "HFL"), f_max=f_max, l_opt=l_opt, see_slack=slack,
-                      L0=l_opt + slack, d=d, delays=np.concatenate([base.delays, [0.005, 0.005]]))
+KNEE_HIP_MUSCLES = ("VAS", "HAM", "GAS", "GLU", "HFL")
+
+
+def knee_hip_muscles() -> tuple[VMRParams, np.ndarray]:
+    """VAS, HAM, GAS, GLU, HFL referenced as in Geyer–Herr (``controllers.vmr.gh_referenced_muscles``:
+    GH2010's F_max, l_opt, slack, delays; optimum length at φ_ref; lever arms r0 cos(φ − φ_max) at the
+    knee and ankle, constant at the hip). Returns (params, packed geometry)."""
+    return gh_referenced_muscles(KNEE_HIP_MUSCLES)
 
 
 class IndegoVMRKneeHip:
@@ -60,14 +58,22 @@ class IndegoVMRKneeHip:
     reflexes (``knee_hip_stimulation``) and GAS's D.3; the ankle encoder feeds GAS (seed §5.2).
     Stance: FSR sum > ``STANCE_N``; double support: also the other foot loaded; trunk lean forward =
     −trunk pitch; loads per ``body_weight`` [N] (wearer + exo). Exo torque = ``share`` × muscle torque.
-    Reads :data:`VMR_SENSORS`."""
+    Reads :data:`VMR_SENSORS`.
+
+    ``trunk_zero``: the Indego's trunk sensor sits on the pelvis, not on a trunk. With ``trunk_zero`` set,
+    the sensor is calibrated so that this reading (the wearer's own walking posture) is the GH
+    reference lean θ_ref: θ = θ_ref − (trunk_pitch − trunk_zero) (a sensor offset, not a gain)."""
 
     def __init__(self, body_weight: float, share: float, period: float = 1e-3, substeps: int = 2,
-                 params: VMRKneeHipParams | None = None, g_gas: float = 1.1, s0_gas: float = 0.01):
+                 params: VMRKneeHipParams | None = None, g_gas: float = 1.1, s0_gas: float = 0.01,
+                 trunk_zero: float | None = None):
         self.period, self.substeps, self.share, self.bw = period, int(substeps), float(share), float(body_weight)
         self.p = params or VMRKneeHipParams()
-        self.mp = knee_hip_muscles()
-        self.muscles = VMRMuscles(self.mp)
+        # trunk-sensor calibration: the reading [rad] at which the wearer stands at the reflex's reference
+        # lean θ_ref (None: the sensor's own zero, upright, is θ = 0)
+        self.trunk_zero = trunk_zero
+        self.mp, geometry = knee_hip_muscles()
+        self.muscles = ReferencedVMRMuscles(self.mp, geometry)
         self.i = {n: self.mp.index(n) for n in self.mp.names}
         self.ticks = {n: max(int(round(float(self.mp.delays[self.i[n]]) / period)), 1) for n in self.mp.names}
         top = max(self.ticks.values()) + 1
@@ -98,7 +104,11 @@ class IndegoVMRKneeHip:
         ipsi = (y["fsr_heel"] + y["fsr_toe"]) / self.bw
         contra = y["contra_load"] / self.bw
         stance = ipsi * self.bw > STANCE_N
-        theta, theta_rate = -y["trunk_pitch"], -y["trunk_pitch_velocity"]
+        if self.trunk_zero is None:
+            theta = -y["trunk_pitch"]
+        else:
+            theta = self.p.theta_ref - (y["trunk_pitch"] - self.trunk_zero)
+        theta_rate = -y["trunk_pitch_velocity"]
         if self._was_stance and not stance:
             self.theta_to = theta
         self._was_stance = stance

@@ -2,8 +2,8 @@
 behaves as an ankle on a dynamometer.
 
 Pure law (no MuJoCo, no I/O). The virtual ankle angle is the exo knee encoder's flexion ``knee_angle``
-minus :data:`KNEE_NEUTRAL` (45°), dorsiflexion ↔ flexion; the VMR muscles (the shared
-``vmr_leg_muscles`` set) get q = (hip 0°, knee 45°, that ankle angle), as the seed's simulations, and
+minus :data:`KNEE_NEUTRAL` (45°), dorsiflexion ↔ flexion; the VMR muscles (SOL, TA, GAS with the seed's constant lever arms,
+referenced as in Geyer–Herr: optimum length at GH's φ_ref, ``controllers.vmr.seed_arm_referenced_muscles``) get q = (hip 0°, knee 45°, that ankle angle), as the seed's simulations, and
 their ankle torque (× ``torque_scale``) is the knee motor's command ``exo_knee`` [N m]; ``exo_hip`` is
 0. The excitations are the protocol's: ``reference/u_pf`` drives SOL and GAS, ``reference/u_df`` TA.
 """
@@ -16,7 +16,8 @@ from collections.abc import Mapping
 import numpy as np
 
 from leg_testbench.control import RigIO
-from leg_testbench.muscles import VMRMuscles, vmr_leg_muscles
+from leg_testbench.controllers.vmr import seed_arm_referenced_muscles
+from leg_testbench.muscles import VMRMuscles
 
 KNEE_NEUTRAL = math.radians(45.0)  # exo knee flexion that is the virtual ankle's 0° (estimate)
 VMR_HIP, VMR_KNEE = 0.0, math.radians(45.0)  # the virtual leg's hip and knee (seed §5.1)
@@ -32,7 +33,7 @@ class IndegoVirtualAnkle:
     def __init__(self, period: float = 1e-3, substeps: int = 5, torque_scale: float = 1.0, motor_on: bool = True):
         self.period, self.substeps = period, int(substeps)
         self.scale, self.motor_on = float(torque_scale), bool(motor_on)
-        self.params = vmr_leg_muscles(("SOL", "TA", "GAS"))
+        self.params = seed_arm_referenced_muscles(("SOL", "TA", "GAS"))
         self.muscles = VMRMuscles(self.params)
         self.u = np.zeros(3)
         self.q = np.array([VMR_HIP, VMR_KNEE, 0.0])

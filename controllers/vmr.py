@@ -86,7 +86,8 @@ class DelayLine:
 
 
 class VMRAnkleController:
-    """Seed 002's ankle VMR: SOL, TA, GAS Rosenbrock muscles with D.1–D.4 reflexes.
+    """Seed 002's ankle VMR: SOL, TA, GAS Rosenbrock muscles with D.1–D.4 reflexes (default muscles:
+    ``vmr_leg_muscles``, referenced at 0°, as the ``indego-vmr-fit`` kernel; see the model card, issue 17).
 
     Inputs per tick: joint angles q = (hip, knee, ankle) [rad] in the natural convention (flexion,
     dorsiflexion positive) and the leg's vertical GRF [N]. Output: (hip, knee, ankle) torques [N m],
@@ -176,3 +177,119 @@ def knee_hip_stimulation(p: VMRKneeHipParams, stance: bool, dsup: float, *, f_va
         u_hfl = (p.S0_HFL + p.k_lean * theta_to + p.G_HFL * max(lce_hfl - p.loff_HFL, 0.0)
                  - p.G_HAMHFL * max(lce_ham - p.loff_HAM, 0.0))  # D.11
     return {k: clip(v) for k, v in (("VAS", u_vas), ("HAM", u_ham), ("GLU", u_glu), ("HFL", u_hfl))}
+
+
+# --- Geyer–Herr referencing of the VMR muscles ---------------------------------------------------------
+# GH2010's MTU geometry (reference §1.6, §2): l_MTU = l_opt + l_slack + Σ_j Δl_j, Δl_j = ρ r0 [sin(φ_ref − φ_max)
+# − sin(φ − φ_max)] (ankle, knee; sign by muscle) or ρ r0 (φ_ref − φ) (hip), so the CE sits at its optimum and
+# the tendon at slack at φ = φ_ref; lever arms r0 cos(φ − φ_max) at ankle and knee, constant at the hip.
+# GH inner angles from the natural convention (flexion and dorsiflexion > 0): φ_hip = 180° − hip flexion,
+# φ_knee = 180° − knee flexion, φ_ankle = 90° − dorsiflexion (reference §1.6: larger in plantarflexion).
+# A torque that increases φ is a natural-convention torque of the opposite sign at every joint.
+GH_ANGLE_OFFSET = np.array([math.pi, math.pi, 0.5 * math.pi])  # (hip, knee, ankle): φ = offset − q
+
+
+def gh_angles(q: np.ndarray) -> np.ndarray:
+    """GH inner angles (hip, knee, ankle) [rad] from natural-convention q (hip, knee, ankle)."""
+    return GH_ANGLE_OFFSET - np.asarray(q, dtype=float)
+
+
+def gh_referenced_muscles(names) -> tuple:
+    """(VMRParams, packed geometry) for GH2010 muscles ``names`` (of SOL, TA, GAS, VAS, HAM, GLU, HFL),
+    joints in the VMR order (hip, knee, ankle): F_max, l_opt, SEE slack and delays from GH's table
+    (reference §2; the same figures as ``vmr_leg_muscles`` where it has the muscle), the seed's VMR
+    constants (Table B.1 form), and GH's φ_ref, φ_max, r0, ρ. ``L0`` is the MTU length at φ_ref
+    (l_opt + slack); ``d`` holds the natural-convention lever arms at q = 0 (information: the
+    :class:`ReferencedVMRMuscles` recompute them at every step)."""
+    from leg_testbench.muscles.gh import mtu_geometry
+    from leg_testbench.muscles.params import GH_DELAYS, gh_leg_muscles
+
+    hill, geo = gh_leg_muscles()
+    rows = [hill.index(n) for n in names]
+    cols = [geo.joints.index(j) for j in ("hip", "knee", "ankle")]
+    G = np.ascontiguousarray(geo.packed()[rows][:, cols, :])
+    P = np.ascontiguousarray(hill.packed()[rows])
+    l_opt, slack = P[:, 2].copy(), P[:, 3].copy()
+    lm, arms = np.zeros(len(rows)), np.zeros((len(rows), 3))
+    mtu_geometry(G, P, gh_angles(np.zeros(3)), lm, arms)
+    base = vmr_leg_muscles(("SOL",))
+    params = base.with_(names=tuple(names), f_max=P[:, 0].copy(), l_opt=l_opt, see_slack=slack, L0=l_opt + slack,
+                        d=-arms, delays=np.array([GH_DELAYS[n] for n in names]))
+    return params, G
+
+
+def gh_reference_angles(names) -> np.ndarray:
+    """(M, 3) GH φ_ref of ``names`` as natural-convention angles (hip, knee, ankle) [rad]; 0 where a
+    muscle does not cross the joint."""
+    from leg_testbench.muscles.params import G_KIND, G_PHIREF, NONE
+
+    _, G = gh_referenced_muscles(names)
+    q = GH_ANGLE_OFFSET[None, :] - G[..., G_PHIREF]
+    return np.where(G[..., G_KIND] == NONE, 0.0, q)
+
+
+def seed_arm_referenced_muscles(names) -> "VMRParams":
+    """The seed's constant lever arms (Table B.1 form, the ``vmr_leg_muscles`` figures) with the MTU length
+    referenced as in Geyer–Herr: l_MTU = l_opt + slack at GH's φ_ref (so L0 = l_opt + slack + Σ_j d_j q_ref,j,
+    with l_m = L0 − Σ_j d_j q_j). For SOL, TA, GAS (the ankle set of the seed's Biodex protocol)."""
+    base = vmr_leg_muscles(names)
+    q_ref = gh_reference_angles(names)
+    return base.with_(L0=base.l_opt + base.see_slack + np.sum(base.d * q_ref, axis=1))
+
+
+class ReferencedVMRMuscles(VMRMuscles):
+    """The seed's VMR muscles (Rosenbrock, eq. C.2) on GH2010's MTU geometry (:func:`gh_referenced_muscles`):
+    MTU length and lever arms from the joint angles, optimum length at φ_ref. Same interface as
+    ``VMRMuscles`` (q natural convention (hip, knee, ankle) [rad], torques natural sense [N m])."""
+
+    def __init__(self, params, geometry: np.ndarray):
+        super().__init__(params)
+        self.G = np.ascontiguousarray(geometry, dtype=float)
+        self._P = np.ascontiguousarray(np.column_stack([params.f_max, np.zeros(params.n), params.l_opt,
+                                                        params.see_slack]), dtype=float)
+        self._arms = np.zeros((params.n, 3))
+        self.arms = np.zeros((params.n, 3))  # natural-convention lever arms at the last q [m]
+
+    def geometry(self, q: np.ndarray) -> None:
+        """MTU lengths (self.lm) and natural lever arms (self.arms) at q."""
+        from leg_testbench.muscles.gh import mtu_geometry
+
+        mtu_geometry(self.G, self._P, GH_ANGLE_OFFSET - np.asarray(q, dtype=float), self.lm, self._arms)
+        np.negative(self._arms, out=self.arms)
+
+    def reset(self, q: np.ndarray, activation: float = 0.01) -> None:
+        from leg_testbench.muscles.vmr import equilibrium
+
+        self.geometry(q)
+        a = np.full(self.params.n, activation)
+        equilibrium(self.V, self.state, self.lm, a)
+        self._lm_prev[:] = self.lm
+        self._u_prev[:] = activation
+        self.force[:] = 0.0
+        self.torque[:] = 0.0
+
+    def step(self, q: np.ndarray, u: np.ndarray, period: float, substeps: int = 1) -> np.ndarray:
+        from leg_testbench.muscles.vmr import _vmr_period
+
+        self.geometry(q)
+        _vmr_period(self.V, period / substeps, substeps, self.state, self._lm_prev, self.lm, self._u_prev, u,
+                    self.force, self.arms, self.torque)
+        self._lm_prev[:] = self.lm
+        self._u_prev[:] = u
+        return self.torque
+
+
+def static_moments(muscles: VMRMuscles, q: np.ndarray, activation: float = 0.01) -> np.ndarray:
+    """Joint moments (hip, knee, ankle) [N m, natural sense] of a muscle set held still at q with every
+    muscle at ``activation`` (static equilibrium, L̇_CE = 0: F_SEE = a F1 + F_PEE). At 1 % activation
+    this is the set's passive moment (what Riener & Edrich 1999 measured on relaxed subjects, with
+    the ligaments and capsule besides). Resets ``muscles``."""
+    from leg_testbench.muscles.reference import vmr_terms
+
+    q = np.asarray(q, dtype=float)
+    muscles.reset(q, activation)
+    st = muscles.state
+    a = np.full(muscles.params.n, activation)
+    force = muscles.params.f_max * vmr_terms(muscles.V, st[:, 0], np.zeros_like(a), a, muscles.lm)["Fsee"]
+    arms = muscles.arms if isinstance(muscles, ReferencedVMRMuscles) else muscles.d
+    return force @ arms

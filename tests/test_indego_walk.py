@@ -105,8 +105,8 @@ def test_belt_pulse_response_is_causal_and_absent_without_the_pulse():
     """A discrete belt pulse (+0.24 m/s at 12 m/s^2, within the seed's 15 m/s^2): against the same run
     without it (deterministic), nothing differs before the onset (causality), the belt runs dv faster
     after it, and the exo's hip torque responds; without the pulse the runs are identical. The phase PD
-    is used: its torque follows the joint state, while the VMR's sits at the motors' 40 N m limit on the
-    compliant wearer through most of the stride (model card), where no response is the right answer."""
+    is used: its torque follows the joint state directly (the VMR's reaches it through the muscles' and
+    reflexes' delays)."""
     from leg_testbench.experiments.indego_leg.walk import pulse_time
 
     experiment = get_experiment("indego-walk")
@@ -171,3 +171,29 @@ def test_the_exo_slot_reads_what_the_chosen_shipped_controller_reads():
         shipped = {"vmr": indego_exo.IndegoVMRKneeHip, "phase_pd": indego_phase_pd.IndegoPhasePD,
                    "passive": indego_exo.PassiveExo}[choice]
         assert type(prepared.controllers["exo"]) is shipped
+
+
+def _vmr_walk(seed: int, perturb: float = 0.0, duration: float = 6.2):
+    from leg_testbench.experiments.indego_leg.walk import walk_metrics
+
+    prepared = prepare(get_experiment("indego-walk"), {"controller": "vmr"}, seed, duration)
+    q0 = dict(prepared.setup.initial_qpos)
+    q0["hip"] += perturb
+    result = prepared.runner().run(duration, q0)
+    assert result.status == "ok"
+    return walk_metrics(result, prepared.rig, prepared.params, None)
+
+
+@pytest.mark.parametrize("seed, perturb", [(0, 0.0), (1, 0.0), (0, 1e-9)])
+def test_vmr_exo_assists_within_its_motors_and_the_wearer_walks(seed, perturb):
+    """Issue 17, with the GH-referenced virtual muscles: the VMR exo's commands stay inside the Indego's
+    40 N m motors (saturated < 5 % of the time, hip and knee), the exo's own stance detection (FSR sum)
+    finds stance in 50-70 % of every whole stride (human walking ~60 %, Winter 2009 / Perry), the two
+    legs together carry the body (mean vertical ground support over whole strides 1 BW within 5 %: the
+    harness rope carries nothing) and this leg half of it (symmetric gait: each leg ~0.5 BW over a
+    stride). Over seeds (random belt) and with the start perturbed by 1e-9 rad. 3 whole strides after 2 s."""
+    m = _vmr_walk(seed, perturb)
+    assert m["exo_hip_saturated_pct"] < 5.0 and m["exo_knee_saturated_pct"] < 5.0
+    assert 0.5 <= m["stance_fraction_min"] and m["stance_fraction_max"] <= 0.7
+    assert m["grf_total_mean_bw"] == pytest.approx(1.0, abs=0.05)
+    assert m["grf_mean_bw"] == pytest.approx(0.5, abs=0.05)

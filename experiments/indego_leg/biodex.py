@@ -3,8 +3,8 @@ knee motor, tested on a dynamometer (seed 002 §5.1, §5.3, Figs. 5.1–5.2). Ri
 ``station=biodex``.
 
 The knee behaves as an ankle (§5.1): the virtual ankle angle is the exo knee encoder's flexion minus
-:data:`KNEE_NEUTRAL` (45°), dorsiflexion ↔ flexion; the VMR muscles (``leg_testbench.muscles``, the
-shared ``vmr_leg_muscles`` set) get q = (hip 0°, knee 45°, that ankle angle), as the seed's
+:data:`KNEE_NEUTRAL` (45°), dorsiflexion ↔ flexion; the VMR muscles (SOL, TA, GAS referenced as in
+Geyer–Herr, ``controllers.vmr.gh_referenced_muscles``) get q = (hip 0°, knee 45°, that ankle angle), as the seed's
 simulations, and their ankle torque is the knee motor's command (×``torque_scale``), clipped by the
 drive at 40 N·m. Excitations come from the protocol: u_SOL = u_GAS = PF activation, u_TA = DF.
 

@@ -30,7 +30,8 @@ Controller slot ``exo`` (main): the Indego's hip and knee motor torques ``exo_hi
 [N m], from the exo's own sensors (encoders, FSRs, trunk sensor, the other foot's load); the protocol
 gives it no inputs (the shipped controllers find the gait phase from the foot loads themselves). Its
 shipped controller (``--set controller=``): ``vmr`` (``controllers.indego_exo.IndegoVMRKneeHip``:
-D.5–D.11 via ``controllers.vmr.knee_hip_stimulation`` on VAS, HAM, GLU, HFL, GAS virtual muscles, exo
+D.5–D.11 via ``controllers.vmr.knee_hip_stimulation`` on VAS, HAM, GLU, HFL, GAS virtual muscles referenced
+as in Geyer–Herr (``controllers.vmr.gh_referenced_muscles``), the trunk sensor zeroed per ``trunk_calibration``, exo
 torque = ``assist_share`` × muscle torque, loads per the weight of wearer + exo from the rig's
 constants), ``phase_pd`` (``controllers.indego_phase_pd``), ``passive`` (motors off,
 ``controllers.indego_exo.PassiveExo``); the slot lists the sensors the chosen one reads. The human
@@ -42,8 +43,11 @@ the exo slot). Metrics per controller: ``{hip,knee}_torque_rms_vs_reference_nm``
 ``assist_share`` × reference moment), ``peak_{thigh,shank}_cuff_force_n``, the response to the belt:
 ``{hip,knee}_human_moment_change_rms_nm`` (wearer's moments vs the motors-off run) and
 ``{hip,knee}_exo_torque_cycle_sd_nm`` (cycle-to-cycle SD of the exo torque, mean over the cycle: the
-part of the exo's output the perturbations cause), ``belt_speed_sd_mps``; also ``grf_mean_bw`` and
-``cycles``.
+part of the exo's output the perturbations cause), ``belt_speed_sd_mps``; also ``cycles``;
+``grf_mean_bw`` (this leg's plate Fz) and ``grf_total_mean_bw`` (plate + the other leg's load)
+over whole strides after ``settle_s``; ``exo_{hip,knee}_saturated_pct`` (command at the 40 N m drive limit,
+after ``settle_s``); ``stance_fraction`` (+ ``_min``, ``_max``: the exo's stance detection, FSR sum >
+``indego_exo.STANCE_N``, per whole stride).
 """
 
 from __future__ import annotations
@@ -60,7 +64,7 @@ import numpy as np
 
 from leg_testbench.control import ControllerContext, Slot
 from leg_testbench.controllers import indego_phase_pd
-from leg_testbench.controllers.indego_exo import ACTUATORS, VMR_SENSORS, IndegoVMRKneeHip, PassiveExo
+from leg_testbench.controllers.indego_exo import ACTUATORS, STANCE_N, VMR_SENSORS, IndegoVMRKneeHip, PassiveExo
 from leg_testbench.controllers.indego_phase_pd import IndegoPhasePD
 from leg_testbench.errors import BadInput
 from leg_testbench.experiment import Experiment, RunContext, Setup, prepare
@@ -71,7 +75,7 @@ from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
 from leg_testbench.treadmill import Piecewise, Treadmill, as_profile
 
-from .rig import EXO_TOTAL, CuffProbe, SimulatedHuman
+from .rig import EXO_TORQUE_LIMIT, EXO_TOTAL, CuffProbe, SimulatedHuman
 
 # Winter (1987) Table 3.32, natural cadence: ankle angle [deg, dorsiflexion > 0] every 2 % of the
 # stride from heel strike (../shared/data/winter1987, transcribed).
@@ -394,9 +398,17 @@ def perturbation_sd(speed: float, sd: float) -> float:
     return float(np.interp(speed, v, [SEED_TARGETS[x] for x in v]))
 
 
+def normative_mean_tilt() -> float:
+    """Mean pelvis tilt [rad] of the normative stride (the rig's sense: as hip flexion)."""
+    g = normative_gait()
+    return float(np.mean([float(g.tilt(x)) for x in np.linspace(0.0, g.period, 200, endpoint=False)]))
+
+
 def _vmr_exo(ctx: ControllerContext) -> IndegoVMRKneeHip:
     c = ctx.constants
-    return IndegoVMRKneeHip((c["body_mass"] + c["exo_mass"]) * c["g"], ctx.params["assist_share"], ctx.period)
+    zero = normative_mean_tilt() if ctx.params["trunk_calibration"] == "normative" else None
+    return IndegoVMRKneeHip((c["body_mass"] + c["exo_mass"]) * c["g"], ctx.params["assist_share"], ctx.period,
+                            trunk_zero=zero)
 
 
 # the shipped controller of the exo slot, by --set controller=
@@ -429,6 +441,9 @@ class IndegoWalk(Experiment):
         Param("perturbation_sd", -1.0, "m/s", "belt-speed SD (< 0: the seed's target at this speed, 0: none)", -1.0, 0.5),
         Param("assist_share", 0.5, "", "the exo's share of the wearer's moment (VMR torque scale and metric; estimate)",
               0.0, 2.0),
+        Param("trunk_calibration", "normative", "", "VMR trunk-lean reading: 'normative' (the trunk sensor, on the "
+              "pelvis, reads the GH reference lean at the normative stride's mean pelvis tilt) or 'none' (its own zero, "
+              "upright = no lean)", choices=("normative", "none")),
         Param("moment_noise", 2.0, "N m", "noise on the exported ankle moment, std (estimate)", 0.0, 50.0),
         Param("harness_share", 0.0, "", "share of the weight the harness carries, a constant force (the legs "
               "carry the rest)", 0.0, 0.9),
@@ -526,13 +541,28 @@ def walk_metrics(result: RunResult, rig: Rig, p: Mapping[str, Any], baseline: Ru
     w = tr.t >= p["settle_s"]
     ref = GaitReference(rig, p["speed"])
     weight = (rig.params["body_mass"] + EXO_TOTAL) * GRAVITY
+    strides = whole_strides(tr.t, ref.period, p["settle_s"])
+    ws = np.zeros(tr.t.size, dtype=bool)
+    for a, b in strides:
+        ws |= (tr.t >= a) & (tr.t < b)
     m: dict[str, Any] = {
-        "grf_mean_bw": float(np.mean(tr["probes/grf_fz"][w]) / weight) if w.any() else math.nan,
+        # over whole strides (reference heel strike to heel strike) after settle_s; the plate's Fz alone
+        "grf_mean_bw": float(np.mean(tr["probes/grf_fz"][ws]) / weight) if ws.any() else math.nan,
+        # this leg's plate + the other leg's load (sensor contra_load) over whole strides: the body's whole
+        # vertical ground support (1 BW when the harness rope carries nothing, Newton over periodic strides)
+        "grf_total_mean_bw": float(np.mean(tr["probes/grf_fz"][ws] + tr["sensors/contra_load"][ws]) / weight)
+        if ws.any() else math.nan,
         "grf_peak_bw": float(np.max(tr["probes/grf_fz"][w]) / weight) if w.any() else math.nan,
         "belt_speed_sd_mps": float(np.std(tr["probes/belt_speed"][w])) if w.any() else math.nan,
         "stride_s": ref.period,
         "cycles": float((tr.t[-1] - p["settle_s"]) / ref.period) if tr.t.size else 0.0,
     }
+    m.update(stance_detection(tr, strides))
+    limit = EXO_TORQUE_LIMIT
+    for j in ("hip", "knee"):
+        cmd = tr[f"commands/exo_{j}"][w]
+        # the drive clips at 40 N m: saturated = the command at or beyond the limit (after settle_s)
+        m[f"exo_{j}_saturated_pct"] = 100.0 * float(np.mean(np.abs(cmd) >= limit * (1.0 - 1e-9))) if cmd.size else math.nan
     for cuff in ("thigh", "shank"):
         m[f"peak_{cuff}_cuff_force_n"] = float(np.max(tr[f"probes/{cuff}_cuff_force"][w])) if w.any() else math.nan
     for j in ("hip", "knee"):
@@ -550,6 +580,24 @@ def walk_metrics(result: RunResult, rig: Rig, p: Mapping[str, Any], baseline: Ru
     if p["pulse_dv"]:
         m.update(pulse_response(tr, ref.period, p))
     return m
+
+
+def whole_strides(t: np.ndarray, period: float, settle_s: float) -> list[tuple[float, float]]:
+    """(start, end) of the whole reference strides (heel strike k × period) from ``settle_s`` on."""
+    if t.size == 0:
+        return []
+    k0, k1 = math.ceil(settle_s / period - 1e-9), math.floor((t[-1] + 1e-9) / period)
+    return [(k * period, (k + 1) * period) for k in range(k0, k1)]
+
+
+def stance_detection(tr, strides) -> dict[str, float]:
+    """The exo's stance detection (FSR sum > ``indego_exo.STANCE_N``, what the shipped controllers
+    use) per whole stride: its mean, least and largest fraction of the stride."""
+    fsr = tr["sensors/fsr_heel"] + tr["sensors/fsr_toe"]
+    fr = [float(np.mean(fsr[(tr.t >= a) & (tr.t < b)] > STANCE_N)) for a, b in strides]
+    if not fr:
+        return {"stance_fraction": math.nan, "stance_fraction_min": math.nan, "stance_fraction_max": math.nan}
+    return {"stance_fraction": float(np.mean(fr)), "stance_fraction_min": min(fr), "stance_fraction_max": max(fr)}
 
 
 PULSE_SIGNALS = {"hip_exo_torque_nm": "probes/exo_hip_torque", "knee_exo_torque_nm": "probes/exo_knee_torque",
