@@ -165,9 +165,11 @@ def test_each_generation_draws_a_new_torque_noise_realisation():
     assert [sea_device(pr.rig).seed for pr in seeds] == [2, 7]
 
 
-def test_shipped_parameters_walk_10_s_planar_forward_on_the_belt():
-    """Smoke test (issue 8): the shipped set (models/coman/coman_walk_params.json), 10 s planar, seed 0."""
-    pr = prepare(WALK, {}, 0, 10.0)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_shipped_parameters_walk_10_s_planar_forward_on_the_belt(seed):
+    """Smoke test (issue 8): the shipped set (models/coman/coman_walk_params.json), 10 s planar, on each
+    of seeds 0-2 (measured: 13 steps, 5.6-5.8 m; the same with the start perturbed by 1e-9)."""
+    pr = prepare(WALK, {}, seed, 10.0)
     shipped = json.loads(SHIPPED_FILE.read_text())["params"]
     assert {k: pr.params[k] for k in shipped} == pytest.approx(shipped)  # the defaults are the shipped set
     result = pr.runner().run(10.0, pr.setup.initial_qpos)
@@ -230,18 +232,20 @@ def test_bumps_can_grow_during_a_run():
     assert flat.height_at(0.0) == flat.height_at(50.0) == 0.02
 
 
-def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral():
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral(seed):
     """The 3d set (models/coman/coman_walk_params_3d.json: mode=3d, operator, arm impedance) takes steps
-    for 8 s on the belt without falling (seed 0; it falls after 15.4 s), and the left arm's impedance
-    force is mostly lateral (seed Fig. 4: "two orders of magnitude"; here 55 over these 8 s). The
-    sagittal part is the joint damping's, so it grows when the arms swing about their joints: without
-    the motors' reflected inertia (arm_rotor_inertia=0, free links) the ratio falls below half."""
+    for 8 s on the belt without falling on each of seeds 0-2 (it falls after 11-14 s), and the left
+    arm's impedance force is mostly lateral (seed Fig. 4: "two orders of magnitude"; here 53-60 over
+    these 8 s, also with the start perturbed by 1e-9). The sagittal part is the joint damping's, so it
+    grows when the arms swing about their joints: without the motors' reflected inertia
+    (arm_rotor_inertia=0, free links) the ratio falls below half (seed 0: 12)."""
     from leg_testbench.experiments.coman.walk import MODELS
 
     params = json.loads((MODELS / "coman" / "coman_walk_params_3d.json").read_text())["params"]
     ratio = {}
-    for rotor in (0.1, 0.0):
-        pr = prepare(WALK, {**params, "arm_rotor_inertia": rotor}, 0, 8.0)
+    for rotor in ((0.1, 0.0) if seed == 0 else (0.1,)):
+        pr = prepare(WALK, {**params, "arm_rotor_inertia": rotor}, seed, 8.0)
         assert pr.rig.params["mode"] == "3d" and pr.params["operator"]
         result = pr.runner().run(8.0, pr.setup.initial_qpos)
         m = pr.metrics(result)
@@ -250,7 +254,8 @@ def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral():
         assert m["arm_force_rms_l_n"]["y"] > 10.0  # the operator balances through the arms
         ratio[rotor] = m["arm_lateral_to_sagittal"]
     assert ratio[0.1] >= 20.0
-    assert ratio[0.0] < 0.5 * ratio[0.1]
+    if 0.0 in ratio:
+        assert ratio[0.0] < 0.5 * ratio[0.1]
 
 
 def test_bump_set_clears_bumps_that_stop_the_shipped_set():
