@@ -24,7 +24,7 @@ MAIN = {
     "hip-robot-tracking": ({"calibrate_centre": False}, 1.0),
     "running-foot-shoe-test": ({}, 0.8),
     "indego-walk": ({"settle_s": 0.5}, 1.0),  # the metrics' windows start after settle_s
-    # simulated belt (the default reads ../shared's measured files when present)
+    # simulated belt (the default's metrics come from the packaged measured trial, not the run)
     "treadmill-compensation": ({"mode": "sim", "fit": "equation_error"}, 2.0),
     "coman-walk": ({}, 1.0),
     "gh2010-walker": ({}, 0.6),

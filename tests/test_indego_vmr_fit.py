@@ -11,7 +11,7 @@ from leg_testbench.experiments.indego_leg import vmr_fit as fit
 from leg_testbench.errors import BadInput
 from leg_testbench.controllers import vmr_predict as vp
 
-SUBJECT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "opensim_subject01"
+SUBJECT = Path(__file__).resolve().parent / "data" / "opensim_subject01"  # a copy of ../shared's (tests/data/README.md)
 H = 1e-3  # coarser than the seed's 0.18 ms to keep the tests fast; data and fit use the same step
 
 
@@ -116,7 +116,6 @@ def test_opensim_header_in_degrees_no_means_radians(tmp_path):
     assert any("hip_flexion_r absent" in n for n in a.notes)
 
 
-@pytest.mark.skipif(not SUBJECT.is_dir(), reason="shared OpenSim subject not present")
 def test_opensim_subject_in_three_files_at_their_own_rates():
     trial = fit.load_trial_files(str(SUBJECT / "subject01_walk_IK.mot"), str(SUBJECT / "subject01_walk_ID.sto"),
                                  str(SUBJECT / "subject01_walk1_grf.mot"))
