@@ -25,6 +25,7 @@ import json
 import math
 import os
 import uuid
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -605,6 +606,22 @@ class _McapWriter:
 # ---------------------------------------------------------------------------------------------
 # The recorder
 # ---------------------------------------------------------------------------------------------
+@contextmanager
+def _signals_held():
+    """Hold SIGINT and SIGTERM (POSIX, main thread) while a batch is written; they arrive after it."""
+    import signal
+    import threading
+
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 class Recorder:
     """Decimated, batched recording of a MuJoCo run to ``recording.rrd`` and ``recording.mcap``.
 
@@ -687,8 +704,9 @@ class Recorder:
 
             raise SimulationFailed("write_failed", problem)
         samples = buf.take(self._layout)
-        for w in self._writers:
-            w.write(samples)
+        with _signals_held():  # a SIGINT/SIGTERM mid-batch would lose the batch: it waits until written
+            for w in self._writers:
+                w.write(samples)
 
     write_failure: str | None = None
     _sizes: dict[str, int] | None = None
