@@ -1,4 +1,4 @@
-"""The ``leg-testbench`` command line (DESIGN.md "Command line contract").
+"""The ``leg-testbench`` command line: run, describe, compare and optimise experiments on the rigs.
 
 Exit codes: 0 success; 2 bad input (one line on stderr naming the problem and the valid choices);
 1 the simulation failed (the recording is closed and summary.json says what happened).
@@ -247,38 +247,81 @@ def cmd_view(args: argparse.Namespace) -> int:
     return subprocess.call([exe, str(path)])
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="leg-testbench", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+EXAMPLES = {
+    "list": ["leg-testbench list", "leg-testbench list --json"],
+    "run": ["leg-testbench run int2bot-squat --out runs/sq",
+            "leg-testbench run int2bot-squat --set frequency_hz=0.8 --duration 5 --seed 1",
+            "leg-testbench run int2bot-squat --controller my_pd.py:SquatPD --out runs/mine"],
+    "describe": ["leg-testbench describe coman-walk", "leg-testbench describe coman-walk --set mode=3d --json"],
+    "compare": ["leg-testbench compare int2bot-squat --controller default --controller my_pd.py:SquatPD "
+                "--seeds 5 --workers 2 --out runs/cmp"],
+    "optimize": ["leg-testbench optimize int2bot-squat --optimizer pso --population 6 --generations 3 "
+                 "--workers 2 --out runs/opt",
+                 "leg-testbench optimize --resume runs/opt",
+                 "leg-testbench run int2bot-squat --params runs/opt/best.json"],
+    "bench": ["leg-testbench bench --rig int2bot", "leg-testbench bench --json", "leg-testbench bench --optimizer"],
+    "view": ["leg-testbench view runs/sq/recording.rrd"],
+}
 
-    p = sub.add_parser("list", help="rigs, controllers, experiments")
-    p.add_argument("--json", action="store_true")
+BENCH_FIGURES = """figures (ratios are measured in one process, on the same model):
+  bare_us_per_step        a bare mj_step loop replaying the bench run's own trajectory (the limit)
+  controller_us_per_step  the runner with sensors, devices and the rig's shipped controller
+  controller_vs_bare      bare / controller: 1.0 would be free control, 0.5 = control costs as much as physics
+  recording_us_per_step   the same with both recorders (Rerun and MCAP) at 100 Hz
+  recording_vs_none       without / with recording: 1.0 = recording is free
+  realtime_factor         simulated / wall time of the bench run with recording
+  sensors_us_per_tick, controller_us_per_tick   where a control tick's time goes"""
+
+
+def _sub(sub, name: str, help: str, description: str | None = None, epilog: str = "") -> argparse.ArgumentParser:
+    examples = "examples:\n" + "\n".join(f"  {line}" for line in EXAMPLES[name])
+    return sub.add_parser(name, help=help, description=description or help,
+                          epilog=(epilog + "\n\n" if epilog else "") + examples,
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="leg-testbench", description="Run, describe, compare, optimise and benchmark experiments on the "
+                                          "leg_testbench rigs (MuJoCo, headless).",
+        epilog="exit codes: 0 ok; 2 bad input (one line naming the problem); 1 the simulation failed "
+               "(summary.json says how; the recordings are readable); 128+N a signal N stopped it.\n"
+               "each command's --help ends with examples.", formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"leg-testbench {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = _sub(sub, "list", "rigs, controllers, experiments, one line each")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_list)
 
-    p = sub.add_parser("run", help="run an experiment headless")
-    p.add_argument("experiment")
-    p.add_argument("--out", help="output directory (default runs/<experiment>-<timestamp>)")
+    p = _sub(sub, "run", "run an experiment headless: summary.json, recordings (.rrd, .mcap) and plots",
+             epilog="exit 0 ok, 1 the simulation failed (status in summary.json: diverged, safety_stop, "
+                    "controller_error, ...), 2 bad input.")
+    p.add_argument("experiment", help="experiment name (leg-testbench list)")
+    p.add_argument("--out", help="output directory (default runs/<experiment>-<timestamp>, never shared)")
     p.add_argument("--duration", type=float, help="simulated seconds (default: the experiment's)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="random seed: the same seed gives the same metrics (default 0)")
     p.add_argument("--params", help="JSON object of parameter values (e.g. an optimiser's best.json)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a parameter (after --params)")
     p.add_argument("--controller", action="append", default=[], metavar="[SLOT=]SPEC",
                    help="your controller for the main slot (or SLOT=SPEC for a named one): path/to/file.py:NAME, "
                         "package.module:NAME or 'default'; repeat for several slots (see describe)")
-    p.add_argument("--no-mcap", action="store_true")
-    p.add_argument("--no-rerun", action="store_true")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--no-mcap", action="store_true", help="write no recording.mcap (Foxglove)")
+    p.add_argument("--no-rerun", action="store_true", help="write no recording.rrd (Rerun)")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors (no progress bar, no metrics)")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("describe", help="an experiment's parameters, controller slots, their signals and limits")
-    p.add_argument("experiment")
+    p = _sub(sub, "describe", "an experiment's parameters, controller slots, their signals and limits")
+    p.add_argument("experiment", help="experiment name (leg-testbench list)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="describe the experiment with this parameter set (slots may depend on it)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_describe)
 
-    p = sub.add_parser("compare", help="several controllers on the same seeds, side by side")
-    p.add_argument("experiment")
+    p = _sub(sub, "compare", "several controllers on the same seeds, side by side (compare.json, compare.png)")
+    p.add_argument("experiment", help="experiment name (leg-testbench list)")
     p.add_argument("--controller", action="append", default=[], metavar="[SLOT=]SPEC[,SLOT=SPEC]",
                    help="one controller set to compare ('default' is the shipped one); give two or more")
     p.add_argument("--seeds", type=int, default=5, help="run seeds 0..N-1 for each controller (default 5)")
@@ -287,36 +330,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", help="JSON object of parameter values for every run")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="parameter for every run")
     p.add_argument("--out", help="output directory (default runs/compare-<experiment>-<timestamp>)")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("optimize", help="optimise an experiment's tunable parameters")
+    p = _sub(sub, "optimize", "optimise an experiment's tunable parameters (PSO, BBO, CMA-ES); resumable",
+             epilog="a campaign directory holds campaign.json, evaluations.jsonl, history.jsonl, checkpoint.json, "
+                    "best.json and convergence.png.")
     p.add_argument("experiment", nargs="?", help="experiment (not needed with --resume)")
-    p.add_argument("--optimizer", choices=("pso", "bbo", "cmaes"), default="pso")
+    p.add_argument("--optimizer", choices=("pso", "bbo", "cmaes"), default="pso", help="the optimiser (default pso)")
     p.add_argument("--population", type=int, default=None, help="candidates per generation (default: the optimiser's)")
-    p.add_argument("--generations", type=int, default=20)
+    p.add_argument("--generations", type=int, default=20, help="generations to run (default 20)")
     p.add_argument("--workers", type=int, default=1, help="parallel evaluations (local processes or Ray tasks)")
-    p.add_argument("--backend", choices=("local", "ray"), default="local")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="where evaluations run: local processes, or Ray (pip install '.[ray]')")
     p.add_argument("--address", help="Ray cluster address (default: start a local Ray)")
     p.add_argument("--resume", metavar="DIR", help="continue the campaign in DIR")
     p.add_argument("--out", help="campaign directory (default runs/optimize-<experiment>-<timestamp>)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="the optimiser's and every evaluation's seed (default 0)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="fixed parameter for every evaluation")
     p.add_argument("--duration", type=float, help="simulated seconds per evaluation (default: the experiment's)")
     p.add_argument("--timeout", type=float, help="wall-clock seconds per evaluation before it counts as failed")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_optimize)
 
-    p = sub.add_parser("bench", help="overhead ratios of controller and recording vs bare physics")
-    p.add_argument("--rig")
+    p = _sub(sub, "bench", "overhead ratios of controller and recording vs bare physics", epilog=BENCH_FIGURES)
+    p.add_argument("--rig", help="one rig (default: every rig)")
     p.add_argument("--optimizer", action="store_true", help="evaluations/s with 1 and 2 workers (and Ray)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object keyed by rig")
     p.add_argument("--duration", type=float, default=None,
                    help="simulated seconds per timing (default: the bench experiment's own duration)")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("view", help="open the Rerun viewer on a recording")
-    p.add_argument("file")
+    p = _sub(sub, "view", "open the Rerun viewer on a recording (needs a display)")
+    p.add_argument("file", help="a recording.rrd")
     p.set_defaults(func=cmd_view)
     return parser
 

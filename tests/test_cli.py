@@ -147,3 +147,35 @@ def test_safety_stop_exits_1_with_status_and_readable_recording(tmp_path, capsys
     with open(out / "recording.mcap", "rb") as f:  # closed and readable up to the stop
         n = sum(1 for _ in make_reader(f).iter_messages(topics=["/joint_states"]))
     assert n == pytest.approx(summary["sim_time_s"] * 100, abs=2)
+
+
+@pytest.mark.parametrize("command", ["list", "run", "describe", "compare", "optimize", "bench", "view"])
+def test_every_subcommand_help_documents_each_option_and_ends_with_examples(command, capsys):
+    from leg_testbench.cli import build_parser
+
+    with pytest.raises(SystemExit) as exit_:
+        main([command, "--help"])
+    assert exit_.value.code == 0
+    text = capsys.readouterr().out
+    assert "examples:" in text and f"leg-testbench {command}" in text.split("examples:")[1]
+    assert "DESIGN.md" not in text
+    sub = next(a for a in build_parser()._actions if a.dest == "command").choices[command]
+    for action in sub._actions:
+        if action.dest != "help":
+            assert action.help, f"{command}: {action.option_strings or action.dest} has no help"
+
+
+def test_version(capsys):
+    import leg_testbench
+
+    with pytest.raises(SystemExit):
+        main(["--version"])
+    assert capsys.readouterr().out.strip() == f"leg-testbench {leg_testbench.__version__}"
+
+
+def test_list_gives_whole_first_sentences():
+    from leg_testbench.controllers import first_sentence
+
+    assert first_sentence("Computed torque (seed 003, eq. 2-3): tau = M q''.\n    More text. And more.") == \
+        "Computed torque (seed 003, eq. 2-3): tau = M q''."
+    assert first_sentence("Fig. 4 arm\n force. Then") == "Fig. 4 arm force."
