@@ -82,23 +82,22 @@ class SlotBank:
             e.controller.reset(e.io)
         self._signals = self._collect()
 
+    @staticmethod
+    def _step(e: _Entry, t: float, y: SignalFrame) -> Mapping[str, float]:
+        np.take(y.values, e.index, out=e.frame.values)
+        try:
+            return e.controller.step(t, e.frame)
+        except Exception as exc:  # noqa: BLE001 - the slot's own fault, named as such
+            raise ControllerFault(f"slot {e.slot.name!r} at t={t:.4f} s: {type(exc).__name__}: {exc}") from exc
+
     def step(self, t: float, y: SignalFrame) -> Mapping[str, float]:
-        single = self._single
-        if single is not None:
-            np.take(y.values, single.index, out=single.frame.values)
-            try:
-                return single.controller.step(t, single.frame)
-            except Exception as exc:  # noqa: BLE001
-                raise ControllerFault(f"slot {single.slot.name!r} at t={t:.4f} s: {type(exc).__name__}: {exc}") from exc
+        if self._single is not None:
+            return self._step(self._single, t, y)
         command = self._command
         for e in self._entries:
             if self._tick % e.every:
                 continue
-            np.take(y.values, e.index, out=e.frame.values)
-            try:
-                out = e.controller.step(t, e.frame)
-            except Exception as exc:  # noqa: BLE001 - the slot's own fault, named as such
-                raise ControllerFault(f"slot {e.slot.name!r} at t={t:.4f} s: {type(exc).__name__}: {exc}") from exc
+            out = self._step(e, t, y)
             try:
                 for name in e.actuators:
                     command[name] = out[name]
