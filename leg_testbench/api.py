@@ -110,7 +110,7 @@ def describe(experiment, overrides: Mapping[str, Any] | None = None) -> dict[str
     """What ``leg-testbench describe EXPERIMENT --json`` prints: parameters (default, unit, bounds),
     the controller slots (period, sensors and protocol inputs, actuators, with units and limits)
     and the protocol's inputs. Builds the rig (compiles its model), not the experiment's setup."""
-    from .experiment import SCENE_PARAM, split_overrides
+    from .experiment import SCENE_PARAM, check_slots, split_overrides
     from .registry import get_rig
     from .rig import Rig, resolve_params
     from .sensing import SensorSuite
@@ -127,12 +127,10 @@ def describe(experiment, overrides: Mapping[str, Any] | None = None) -> dict[str
     inputs = tuple(exp.input_table(rig, params))
     sensors = SensorSuite(rig.model, rig.sensor_specs, rig.definition.control_period)
     io = rig_io(rig, sensors, inputs, rig.devices)
+    check_slots(exp, slots, io)
     described = []
     for k, slot in enumerate(slots):
-        try:
-            sub = slot_io(io, slot)
-        except KeyError as exc:
-            raise RuntimeError(f"{exp.name}: slot {slot.name!r}: {exc.args[0]}") from None
+        sub = slot_io(io, slot)
         described.append({
             "name": slot.name, "main": k == 0, "description": slot.description,
             "period_s": float(slot.period or rig.definition.control_period),

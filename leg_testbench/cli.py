@@ -109,7 +109,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if summary["status"] == "interrupted":
         print(f"leg-testbench: {summary['message']}; summary.json and the recordings so far are in {out_dir}",
               file=sys.stderr)
-        return 128 + _signals.received
+        return 128 + _Signals.received
     if summary["status"] != "ok":
         print(f"leg-testbench: simulation failed: {summary.get('message', summary['status'])}", file=sys.stderr)
         return EXIT_FAILED
@@ -213,6 +213,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from .registry import get_rig, rig_names
 
     from .bench import bench_optimizer, bench_rig
+    from .experiment import check_duration
 
     if args.optimizer:
         figures = bench_optimizer(duration=args.duration or 2.0)
@@ -222,8 +223,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     names = [args.rig] if args.rig else list(rig_names())
     for name in names:
         get_rig(name)  # unknown rig -> bad input before any timing
-    if args.duration is not None and not args.duration > 0:
-        raise BadInput(f"--duration must be > 0, got {args.duration}")
+    check_duration(args.duration)
     results = {name: bench_rig(name, duration=args.duration) for name in names}
     if args.json:
         print(json.dumps(results, indent=2))
@@ -393,9 +393,6 @@ class _Signals:
         for s, handler in self._previous.items():
             signal.signal(s, handler)
         return False
-
-
-_signals = _Signals
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -126,6 +126,7 @@ def compare(experiment_name: str, controllers: Sequence[str], *, seeds: int = 5,
             out_dir: Path | None = None, progress: bool = False) -> dict[str, Any]:
     """Run every controller set on seeds 0..seeds-1; returns the report (also compare.json)."""
     from .api import main_slot_name
+    from .experiment import check_duration
     from .optimize.backends import LocalBackend, SerialBackend
     from .registry import get_experiment
 
@@ -136,8 +137,7 @@ def compare(experiment_name: str, controllers: Sequence[str], *, seeds: int = 5,
         raise BadInput(f"--seeds must be at least 1, got {seeds}")
     if workers < 1:
         raise BadInput(f"--workers must be at least 1, got {workers}")
-    if duration is not None and not duration > 0:
-        raise BadInput(f"--duration must be > 0, got {duration}")
+    check_duration(duration)
     if len(set(controllers)) != len(controllers):
         raise BadInput("compare: the same --controller is given twice")
     main = main_slot_name(experiment)

@@ -336,9 +336,14 @@ def sha256(path: str | Path) -> str:
 MAX_TRACE_FRACTION = 0.5  # of this machine's memory that one run's control-rate trace may take
 
 
-def check_run_inputs(duration: float | None, seed: int) -> None:
+def check_duration(duration: float | None) -> None:
+    """A --duration (of a run, an evaluation, a timing) is a finite number of seconds > 0, or None."""
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise BadInput(f"--duration must be a finite number of seconds > 0, got {duration}")
+
+
+def check_run_inputs(duration: float | None, seed: int) -> None:
+    check_duration(duration)
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise BadInput(f"--seed must be a non-negative integer, got {seed}")
 

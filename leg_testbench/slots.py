@@ -70,10 +70,6 @@ class SlotBank:
         self._single = self._entries[0] if len(self._entries) == 1 and len(self._command) == len(
             self._entries[0].actuators) else None
 
-    @property
-    def controllers(self) -> dict[str, object]:
-        return {e.slot.name: e.controller for e in self._entries}
-
     def reset(self, io: RigIO) -> None:
         self._tick = 0
         for key in self._command:

@@ -69,15 +69,14 @@ def campaign_config(experiment, *, optimizer: str, population: int | None, gener
     (the experiment's and rig's defaults, or a value fixed with --set for a tunable key)."""
     from ..registry import get_rig
 
-    from ..experiment import SCENE_PARAM, split_overrides
+    from ..experiment import SCENE_PARAM, check_duration, split_overrides
     from ..rig import resolve_params
 
     if not experiment.tunable or not experiment.cost_metric:
         raise BadInput(f"experiment {experiment.name!r} declares no tunable parameters or cost metric")
     if generations < 1:
         raise BadInput(f"--generations must be at least 1, got {generations}")
-    if duration is not None and not (np.isfinite(duration) and duration > 0):
-        raise BadInput(f"--duration must be a finite number of seconds > 0, got {duration}")
+    check_duration(duration)
     if timeout is not None and not timeout > 0:
         raise BadInput(f"--timeout must be > 0, got {timeout}")
     fixed = dict(fixed or {})
