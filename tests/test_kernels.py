@@ -131,6 +131,82 @@ def test_vmr_step_kernel_equals_the_numpy_reference():
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.parametrize("variant", ["reconstructed", "as_printed"])
+def test_int2bot_tracking_kernel_equals_the_reference_laws(variant):
+    """The compiled tick (controllers/int2bot_kernel.py) against the readable laws (computed_torque,
+    int2bot_model, friction_compensation) on random states, both speed branches of the compensation and
+    both switch states: the same numbers, bit for bit (the same order of operations)."""
+    from leg_testbench.control import RigIO, SignalFrame, SignalInfo
+    from leg_testbench.controllers.int2bot_tracking import PARAMS, READS, Int2BotTrackingController
+
+    rig = Rig(get_rig("int2bot"))
+    p = {**{q.name: q.default for q in PARAMS}, "controller_model": variant}
+    io = RigIO("int2bot", tuple(SignalInfo(n, "") for n in READS), ())
+    fast = Int2BotTrackingController(p, rig.constants, 0.001)
+    fast.reset(io)
+    with kernels.reference_implementations():
+        slow = Int2BotTrackingController(p, rig.constants, 0.001)
+        slow.reset(io)
+    assert fast._use_kernel and not slow._use_kernel
+    y = SignalFrame(READS)
+    draw = np.random.default_rng(4)
+    branches = set()
+    for k in range(3000):
+        y.values[:] = draw.normal(0.0, 1.0, len(READS))
+        y.values[2:4] *= (0.0, 0.01, 0.05, 1.0)[k % 4]  # at rest, ramp, blend and fast speeds
+        y.values[-1] = float((k // 4) % 2)
+        got, expected = dict(fast.step(0.0, y)), dict(slow.step(0.0, y))
+        assert got == expected
+        assert dict(fast.signals()) == dict(slow.signals())
+        branches.add((k % 4, fast.signals()["friction_comp_on"]))
+    assert len(branches) == 8
+
+
+_COMPILE_ORDER = """
+import sys
+import numpy as np
+from leg_testbench.muscles import vmr, vmr_leg_muscles
+
+params = vmr_leg_muscles()
+V, L0, d = params.packed(), np.ascontiguousarray(params.L0, dtype=float), np.ascontiguousarray(params.d, dtype=float)
+q = np.zeros(len(params.joints))
+if sys.argv[1] == "fastmath-first":  # the step-size study's whole-run kernel compiles first
+    n = 20
+    state = np.zeros((params.n, 4))
+    lm = np.zeros(params.n)
+    vmr.muscle_lengths(L0, d, q, lm)
+    vmr.equilibrium(V, state, lm, np.full(params.n, 0.3))
+    vmr.simulate(V, L0, d, 1e-3, np.zeros((n, q.size)), np.full((n, params.n), 0.3), state,
+                 np.zeros((n, params.n)), np.zeros((n, q.size)))
+muscles = vmr.VMRMuscles(params)
+muscles.reset(q, activation=0.05)
+out = []
+for k in range(300):
+    q[:] = 0.3 * np.sin(0.02 * k + np.arange(q.size))
+    out += muscles.step(q, np.full(params.n, 0.5 + 0.4 * np.sin(0.05 * k)), 1e-3, 4).tolist()
+print([x.hex() for x in out])
+"""
+
+
+def test_the_plain_muscle_kernels_do_not_depend_on_what_compiled_first(tmp_path):
+    """numba compiles a callee with its caller's fastmath when that caller compiles it first (and
+    caches it so); the step-size study's fastmath kernel once made the controllers' muscle steps
+    differ by 1e-14 depending on which ran first on a machine. Two fresh processes, each with an
+    empty numba cache, one compiling the fastmath kernel first: the same bits."""
+    import os
+    import subprocess
+    import sys
+
+    runs = {}
+    for order in ("plain", "fastmath-first"):
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / order)}
+        done = subprocess.run([sys.executable, "-c", _COMPILE_ORDER, order], env=env, capture_output=True,
+                              text=True, timeout=600)
+        assert done.returncode == 0, done.stderr[-2000:]
+        runs[order] = done.stdout
+    assert runs["plain"] == runs["fastmath-first"] and len(runs["plain"]) > 1000
+
+
 def _run_trace(experiment, duration, use_kernels, overrides=None):
     import leg_testbench
 

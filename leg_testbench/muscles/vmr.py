@@ -232,10 +232,22 @@ def equilibrium(V, state, lm, a):
         state[m, S_AD] = 0.0
 
 
-# The whole-run kernel's step: the same function compiled with fastmath (reassociation, FMA), as a
+# The whole-run kernel's step: the same functions compiled with fastmath (reassociation, FMA), as a
 # C-MEX built with -ffast-math would be; over a 30 s walk it departs from the plain step by ~1e-14
 # of the peak torque and runs ~10 % faster (seed 002's speed figure is for such a compiled run).
-_rosenbrock_step_k_fast = njit(cache=True, fastmath=True)(rosenbrock_step_k.py_func)
+# Everything it calls is its own fastmath copy: numba compiles a callee with its caller's fastmath
+# when that caller compiles it first, and the plain path would then run (and cache) that variant, so
+# the controllers' results depended on which kernel a machine happened to compile first. The copies
+# are not cached themselves: numba's cache key has no compile flags, so a copy of the same function
+# would share (and overwrite) the plain one's cache entry; ``simulate``'s own cache holds their code.
+def _fast(kernel):
+    return njit(cache=False, fastmath=True)(kernel.py_func)
+
+
+_rosenbrock_step_k_fast = _fast(rosenbrock_step_k)
+_step_constants_fast = _fast(step_constants)
+_muscle_lengths_fast = _fast(muscle_lengths)
+_terms_fast = _fast(_terms)
 
 
 @njit(cache=True, fastmath=True)
@@ -243,16 +255,16 @@ def simulate(V, L0, d, h, q, u, state, forces, torques, lm_input_term=True):
     """Fixed-step run over samples k = 0..n-1 at t = k h: q (n, J) joint angles [rad], u (n, M)
     excitations. Writes forces (n, M) [N] and torques (n, J) [N m]; sample 0 is the initial state."""
     n, M, J = q.shape[0], L0.shape[0], q.shape[1]
-    K = step_constants(V)
+    K = _step_constants_fast(V)
     lm0 = np.empty(M)
     lm1 = np.empty(M)
     f = np.empty(M)
-    muscle_lengths(L0, d, q[0], lm0)
+    _muscle_lengths_fast(L0, d, q[0], lm0)
     for m in range(M):
-        forces[0, m] = V[m, V_FMAX] * _terms(V, m, state[m, S_L], state[m, S_LD], state[m, S_A], lm0[m])[5]
+        forces[0, m] = V[m, V_FMAX] * _terms_fast(V, m, state[m, S_L], state[m, S_LD], state[m, S_A], lm0[m])[5]
     for k in range(n):
         if k > 0:
-            muscle_lengths(L0, d, q[k], lm1)
+            _muscle_lengths_fast(L0, d, q[k], lm1)
             _rosenbrock_step_k_fast(K, h, state, lm0, lm1, u[k - 1], u[k], f, lm_input_term)
             for m in range(M):
                 forces[k, m] = f[m]
