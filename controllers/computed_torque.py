@@ -28,6 +28,7 @@ class ComputedTorque:
         self.kv = np.asarray(self.kv, dtype=float)
         n = self.kp.size
         self._M = np.empty((n, n))
+        self._MA = np.empty((n, n))
         self._C = np.empty(n)
         self._G = np.empty(n)
         self.tau_m = np.zeros(n)  # M(q)[q̈_d + k_p q̃ + k_v q̃̇], used by friction compensation
@@ -37,5 +38,8 @@ class ComputedTorque:
         """Joint torques for the measured state (q, q̇) and reference (q_d, q̇_d, q̈_d)."""
         accel = qdd_ref + self.kp * (q_ref - q) + self.kv * (qd_ref - qd)
         self.model.mass_matrix(q, self._M)
-        np.dot(self._M, accel, out=self.tau_m)
+        # M q̈ as products summed in order, not np.dot: BLAS picks a kernel per CPU (fused
+        # multiply-adds or not), and the friction-compensated squat amplifies that last bit to 1e-6
+        np.multiply(self._M, accel, out=self._MA)
+        np.sum(self._MA, axis=1, out=self.tau_m)
         return self.tau_m + self.model.coriolis(q, qd, self._C) + self.model.gravity(q, self._G)

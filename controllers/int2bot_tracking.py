@@ -19,7 +19,9 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from leg_testbench import kernels
 from leg_testbench.control import RigIO, SignalFrame
+from leg_testbench.controllers import int2bot_kernel as kernel
 from leg_testbench.controllers.computed_torque import ComputedTorque
 from leg_testbench.controllers.friction_compensation import FuzzyFrictionCompensation
 from leg_testbench.controllers.int2bot_model import Int2BotDynamics
@@ -76,6 +78,11 @@ class Int2BotTrackingController:
         self._signals = {"ankle_reference": 0.0, "knee_reference": 0.0, "ankle_error": 0.0, "knee_error": 0.0,
                          "ankle_friction_comp": 0.0, "knee_friction_comp": 0.0, "friction_comp_on": 0.0}
         self._idx: tuple[int, ...] = ()
+        # the compiled tick (int2bot_kernel) unless the reference laws are asked for
+        self._constants = kernel.pack_constants(self.dynamics, self.law.kp, self.law.kv, self.compensation)
+        self._index = np.zeros(len(READS), dtype=np.int64)
+        self._out = np.zeros(kernel.N_OUT)
+        self._use_kernel = True
 
     def reset(self, io: RigIO) -> None:
         names = [s.name for s in io.sensors]
@@ -83,10 +90,14 @@ class Int2BotTrackingController:
         if missing:
             raise KeyError(f"Int2BotTrackingController needs {missing[0]!r} in y; it has {names}")
         self._idx = tuple(names.index(n) for n in READS)
+        self._index[:] = self._idx
+        self._use_kernel = kernels.enabled()
         for key in self._signals:
             self._signals[key] = 0.0
 
     def step(self, t: float, y: SignalFrame) -> Mapping[str, float]:
+        if self._use_kernel:
+            return self._step_kernel(y.values)
         v = y.values
         ia, ik, iva, ivk, ira, irk, irva, irvk, iraa, irak, ifc = self._idx
         q, qd, q_ref, qd_ref, qdd_ref = self._q, self._qd, self._q_ref, self._qd_ref, self._qdd_ref
@@ -113,6 +124,20 @@ class Int2BotTrackingController:
         s["ankle_friction_comp"] = float(-fc[0])
         s["knee_friction_comp"] = float(fc[1])
         s["friction_comp_on"] = 1.0 if fc_on else 0.0
+        return command
+
+    def _step_kernel(self, v: np.ndarray) -> Mapping[str, float]:
+        out = self._out
+        kernel.tracking_tick(v, self._index, self._constants, out)
+        tau0, tau1, fc0, fc1, on, ankle_error, knee_error, ankle_ref, knee_ref = out.tolist()
+        command, s = self._command, self._signals
+        command["ankle_torque"] = -tau0  # seed -> natural convention
+        command["knee_torque"] = tau1
+        s["ankle_reference"], s["knee_reference"] = ankle_ref, knee_ref
+        s["ankle_error"], s["knee_error"] = ankle_error, knee_error
+        s["ankle_friction_comp"] = -fc0
+        s["knee_friction_comp"] = fc1
+        s["friction_comp_on"] = on
         return command
 
     def signals(self) -> Mapping[str, float]:
