@@ -82,7 +82,9 @@ class Device(Protocol):
     series-elastic actuator's torque loop, a hydraulic damper, a simulated human's muscles.
 
     ``control`` runs inside the control callback at every physics step, before the controller;
-    optional members: ``post_step(model, data)`` right after each step, and
+    optional members: ``post_step(model, data)`` right after each step (with ``post_step_before_tick
+    = True`` only after a step that the next control tick follows: for a device that measures the stepped
+    state for the tick to read, and need not pay that at every step), and
     ``owned_actuators(model) -> indices`` for actuators the device drives itself (the runner neither
     offers them to a controller nor overwrites them).
     """
@@ -318,7 +320,8 @@ class Runner:
         self._next_tick = data.time
         self._last = self._rows[0]
         steps_total = int(round(duration / model.opt.timestep))
-        post = [d for d in self.devices if hasattr(d, "post_step")]
+        post = [d for d in self.devices if hasattr(d, "post_step") and not getattr(d, "post_step_before_tick", False)]
+        before_tick = [d for d in self.devices if hasattr(d, "post_step") and getattr(d, "post_step_before_tick", False)]
         late = self._late_probes
         recorder = self.recorder
         if recorder is not None:
@@ -358,6 +361,9 @@ class Runner:
                     step(model, data)
                 for device in post:
                     device.post_step(model, data)
+                if before_tick and data.time >= self._next_tick - 1e-9:  # the next step starts a tick
+                    for device in before_tick:
+                        device.post_step(model, data)
                 if self._tick_time is not None:
                     for probe, (start, stop) in late:
                         probe.read(self._tick_time, data, self._last[start:stop])

@@ -94,9 +94,11 @@ class _PlateProbe:
     ``mj_step``, after the control callback in which probes are read, so a probe would pair the
     previous step's sensors with this step's kinematics (a 24 N·m spike at every belt wrap).
     ``control`` keeps the belt speed of the state being stepped and ``post_step`` reads the plate of
-    that same state; ``read`` hands out the latest pair."""
+    that same state; ``read`` hands out the latest pair. Only the step before a tick is read (the
+    runner's ``post_step_before_tick``): the plate's wrench after every 2 ms step cost 40 % of the run."""
 
     names = ("pitch_moment_measured", "pitch_moment", "artifact", "belt_speed")
+    post_step_before_tick = True
 
     def __init__(self, treadmill: Treadmill, noise: float, seed: tuple[int, ...]):
         self.treadmill, self.noise = treadmill, float(noise)
