@@ -44,11 +44,16 @@ class IndegoVirtualAnkle:
 
     def reset(self, io: RigIO) -> None:
         self._started = False
+        names = [s.name for s in io.sensors]
+        missing = [n for n in SENSORS if n not in names]
+        if missing:
+            raise KeyError(f"IndegoVirtualAnkle needs {missing[0]!r} in y; it has {names}")
+        self._idx = [names.index(n) for n in SENSORS]  # positions in y, resolved once (no name lookups per tick)
 
     def step(self, t: float, y) -> Mapping[str, float]:
-        self.q[2] = y["knee_angle"] - KNEE_NEUTRAL
-        u_pf, u_df = y["reference/u_pf"], y["reference/u_df"]
-        self.u[0], self.u[1], self.u[2] = u_pf, u_df, u_pf  # SOL, TA, GAS
+        knee, u_pf, u_df = y.values.take(self._idx).tolist()
+        self.q[2] = knee - KNEE_NEUTRAL
+        self.u[:] = (u_pf, u_df, u_pf)  # SOL, TA, GAS
         if not self._started:
             self.muscles.reset(self.q, activation=0.0)
             self._started = True
@@ -56,7 +61,7 @@ class IndegoVirtualAnkle:
         self._cmd["exo_knee"] = tau if self.motor_on else 0.0
         s = self._sig
         s["torque_command"], s["virtual_ankle"], s["u_pf"], s["u_df"] = tau, self.q[2], u_pf, u_df
-        s["force_SOL"], s["force_TA"], s["force_GAS"] = (float(f) for f in self.muscles.force)
+        s["force_SOL"], s["force_TA"], s["force_GAS"] = self.muscles.force.tolist()
         return self._cmd
 
     def signals(self) -> Mapping[str, float]:

@@ -56,14 +56,18 @@ def _commands_alone(tests=None):
     from leg_testbench.experiments.indego_leg.biodex import TESTS, Timeline, protocol
 
     tl = Timeline(protocol(tests or TESTS, (10.0, 0.0, -10.0, -20.0, -30.0), math.radians(10.0)))
+    from leg_testbench.control import RigIO, SignalFrame, SignalInfo
+    from leg_testbench.controllers.indego_virtual_ankle import SENSORS
+
     law = IndegoVirtualAnkle(1e-3, 5)
-    law.reset(None)
+    law.reset(RigIO("indego_leg", tuple(SignalInfo(n, "") for n in SENSORS), ()))
+    y = SignalFrame(SENSORS)
     t = np.arange(int(tl.duration / 1e-3)) * 1e-3
     cmd, u_pf = np.empty(t.size), np.empty(t.size)
     for k, tk in enumerate(t):
         u_pf[k], u_df = tl.excitation(tk)
-        cmd[k] = law.step(tk, {"knee_angle": tl.knee_angle(tk), "reference/u_pf": u_pf[k],
-                               "reference/u_df": u_df})["exo_knee"]
+        y.values[:] = (tl.knee_angle(tk), u_pf[k], u_df)
+        cmd[k] = law.step(tk, y)["exo_knee"]
     return tl, t, cmd, u_pf
 
 
