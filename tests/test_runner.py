@@ -182,3 +182,35 @@ def test_after_step_probes_read_one_consistent_forward_pass():
     command = traces[True]["commands/ankle_torque"]
     assert np.all(np.sign(late[1:]) == np.sign(command[1:]))
     assert np.all(np.sign(early[2:]) == -np.sign(command[2:]))
+
+
+def test_post_step_before_tick_runs_only_after_the_step_that_a_tick_follows():
+    """A device with ``post_step_before_tick`` sees the state stepped just before each tick (after 0.2 s
+    at 4 ms ticks of 1 ms steps: one call per tick, at the tick's time), an ordinary post_step device
+    every step; both see the same data there."""
+
+    class Stepped:
+        def __init__(self, before_tick):
+            self.post_step_before_tick, self.times, self.qvel = before_tick, [], []
+
+        def reset(self, model, data):
+            pass
+
+        def control(self, model, data):
+            pass
+
+        def post_step(self, model, data):
+            self.times.append(float(data.time))
+            self.qvel.append(float(data.qvel[0]))
+
+    every, before = Stepped(False), Stepped(True)
+    p = prepare(get_experiment("int2bot-squat"), {"drive_limits": False}, seed=0)
+    controller = Recording(torque=5.0)
+    runner = Runner(p.rig, controller, sensors=type(p.sensors)(p.rig.model, p.rig.sensor_specs, controller.period),
+                    devices=[every, before])
+    assert runner.run(0.2).status == "ok"
+    dt = p.rig.model.opt.timestep
+    assert len(every.times) == round(0.2 / dt)
+    np.testing.assert_allclose(before.times, np.asarray(controller.calls[1:] + [0.2]), atol=1e-9)
+    at_ticks = [every.qvel[i] for i, t in enumerate(every.times) if min(abs(t - c) for c in before.times) < 1e-9]
+    assert at_ticks == before.qvel
