@@ -132,7 +132,7 @@ def describe(experiment, overrides: Mapping[str, Any] | None = None) -> dict[str
 
     exp = _experiment(experiment)
     rig_def = get_rig(exp.rig)
-    exp_over, rig_over = split_overrides(exp, rig_def, {**exp.rig_defaults, **(overrides or {})})
+    exp_over, rig_over = split_overrides(exp, rig_def, exp.with_defaults(overrides))
     params = resolve_params(exp.params + (SCENE_PARAM,), exp_over, what=f"{exp.name} experiment")
     params["duration_s"] = float(exp.duration)
     rig = Rig(rig_def, rig_over, scene=params["scene"] or None)

@@ -127,6 +127,17 @@ class Experiment:
     main_signals: tuple[str, ...] = ()
     main_metrics: tuple[str, ...] = ()
 
+    def implied_defaults(self, overrides: Mapping[str, Any]) -> dict[str, Any]:
+        """Defaults that follow from what the user set (e.g. a mode with its own parameter set);
+        the user's own values still win. Default: none."""
+        return {}
+
+    def with_defaults(self, overrides: Mapping[str, Any] | None) -> dict[str, Any]:
+        """The user's overrides over the experiment's rig defaults and its implied defaults: what
+        every path that resolves a run's parameters starts from."""
+        given = {**self.rig_defaults, **(overrides or {})}
+        return {**self.rig_defaults, **self.implied_defaults(given), **(overrides or {})}
+
     def slot_table(self, rig: Rig, p: Mapping[str, Any]) -> tuple[Slot, ...]:
         """The slots of a run with these parameters (default: the class's ``slots``)."""
         return self.slots or (LEGACY_SLOT,)
@@ -229,7 +240,7 @@ def prepare(experiment: Experiment, overrides: Mapping[str, Any] | None = None, 
     from .registry import get_rig
 
     rig_def = get_rig(experiment.rig)
-    exp_over, rig_over = split_overrides(experiment, rig_def, {**experiment.rig_defaults, **(overrides or {})})
+    exp_over, rig_over = split_overrides(experiment, rig_def, experiment.with_defaults(overrides))
     params = resolve_params(experiment.params + (SCENE_PARAM,), exp_over, what=f"{experiment.name} experiment")
     params["duration_s"] = float(experiment.duration if duration is None else duration)
     key = (rig_def.name, params["scene"], tuple(sorted((k, str(v)) for k, v in rig_over.items())))
@@ -296,7 +307,7 @@ def experiment_params(experiment: Experiment, overrides: Mapping[str, Any] | Non
     from .registry import get_rig
 
     rig_def = get_rig(experiment.rig)
-    exp_over, rig_over = split_overrides(experiment, rig_def, {**experiment.rig_defaults, **(overrides or {})})
+    exp_over, rig_over = split_overrides(experiment, rig_def, experiment.with_defaults(overrides))
     params = resolve_params(experiment.params + (SCENE_PARAM,), exp_over, what=f"{experiment.name} experiment")
     params["duration_s"] = float(experiment.duration if duration is None else duration)
     rig_params = resolve_params(rig_def.params, rig_over, what=f"{rig_def.name} rig")

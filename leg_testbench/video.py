@@ -122,7 +122,7 @@ def _rig_model(experiment, values: dict[str, Any]):
     from .rig import Rig
 
     rig_def = get_rig(experiment.rig)
-    merged = {**experiment.rig_defaults, **values}
+    merged = experiment.with_defaults(values)
     rig_keys = {p.name for p in rig_def.params}
     exp_keys = {p.name for p in experiment.params}
     rig_over = {k: v for k, v in merged.items() if k in rig_keys and k not in exp_keys}

@@ -176,6 +176,32 @@ def test_shipped_parameters_walk_10_s_planar_forward_on_the_belt(seed):
     m = pr.metrics(result)
     assert not m["fell"]
     assert m["distance_m"] > 0.5  # forward in the belt frame
+    # the mean over whole stances lies between the stances' least flexion and the swing's most
+    assert m["knee_stance_min_deg"] <= m["knee_stance_mean_deg"] < m["swing_knee_max_deg"]
+
+
+def test_mode_3d_brings_the_shipped_3d_set_the_operator_and_torque_arms():
+    """``--set mode=3d`` alone runs the shipped 3d set (models/coman/coman_walk_params_3d.json) with the
+    operator at the wrists and torque-driven arms (a planar set does not walk in 3d); what the user sets
+    still wins; planar runs keep the planar set."""
+    from leg_testbench.experiment import experiment_params
+    from leg_testbench.experiments.coman.walk import MODELS
+
+    shipped_3d = json.loads((MODELS / "coman" / "coman_walk_params_3d.json").read_text())["params"]
+    p = experiment_params(WALK, {"mode": "3d"})
+    assert {k: p[k] for k in shipped_3d} == shipped_3d
+    assert p["operator"] and p["arm_control"] == "torque" and p["operator_model"] == "active"
+    mine = experiment_params(WALK, {"mode": "3d", "G_VAS": 1.0, "operator": False})
+    assert mine["G_VAS"] == 1.0 and not mine["operator"] and mine["G_SOL"] == shipped_3d["G_SOL"]
+    planar = experiment_params(WALK, {})
+    shipped = json.loads(SHIPPED_FILE.read_text())["params"]
+    assert {k: planar[k] for k in shipped} == pytest.approx(shipped) and not planar["operator"]
+    pr = prepare(WALK, {"mode": "3d"}, 0, 0.1)  # the rig and the arms' slot follow (eq. 5 impedance)
+    assert pr.rig.params["arm_control"] == "torque" and pr.params["G_GLU"] == shipped_3d["G_GLU"]
+    from leg_testbench.optimize.campaign import campaign_config
+
+    config = campaign_config(WALK, optimizer="pso", population=4, generations=1, fixed={"mode": "3d"})
+    assert config.initial == {k: v for k, v in shipped_3d.items() if k in WALK.tunable}  # a 3d campaign starts there
 
 
 @pytest.mark.parametrize("balance", [0.0, 1.5])

@@ -10,8 +10,8 @@ at rest in the world while the belt runs, i.e. it starts at the belt speed over 
 
 Control, two slots (controllers/coman_walk.py): ``legs`` (main), the scaled GH controller (14 virtual
 muscles, 4 substeps per 1 ms tick) gives the six SEA torque references; non-sagittal leg joints and the
-waist track zero. ``arms``: the arms hold the protocol's posture (planar). ``mode=3d`` with
-``operator=true``: eq. (5) Cartesian impedance on both arms (torque-driven shoulder sagittal, lateral and
+waist track zero. ``arms``: the arms hold the protocol's posture (planar). ``mode=3d`` (which by default
+brings the shipped 3d set, ``operator=true`` and ``arm_control=torque``: :meth:`ComanWalk.implied_defaults`): eq. (5) Cartesian impedance on both arms (torque-driven shoulder sagittal, lateral and
 elbow; shoulder yaw held; x and J in the pelvis-origin, world-axes frame of §III-C, from the controller's
 own kinematic model fed by the encoders and the IMU) and a simulated operator at each wrist, a spring in
 y only (:class:`Operator`): by default (``operator_model=active``) a person's lateral balance reaction to
@@ -34,7 +34,8 @@ With ``bump_ramp_s`` > 0 the bumps instead grow within the run, from 0 to ``bump
 Metrics: steps (touch-downs of both feet), fell, walk_time_s, mean_speed_m_s (over the belt: waist
 travel in the belt frame / time, after ``settle_s``), stride_time_s, step_length_m (speed × stride / 2),
 knee_stance_min_deg (median over stances of the smallest knee flexion, seed Fig. 1 convention: 0 =
-stretched), swing_knee_max_deg, foot_roll_deg (median over stances of the largest foot pitch
+stretched, < 0 hyperextended), knee_stance_mean_deg (the knee's mean over all stance samples, both legs),
+swing_knee_max_deg, foot_roll_deg (median over stances of the largest foot pitch
 while loaded, toe down: the foot rolls instead of staying flat), waist_height_mean_m, cost_of_transport
 (positive mechanical work of the six SEA motors / (m g distance)), metabolic_j_per_m and metabolic_cot
 (virtual muscles, Umberger 2003, controllers/coman_reflex.py, as the legs' controller reports them in its
@@ -45,6 +46,7 @@ two runs of one controller must give the same metrics).
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections.abc import Mapping
@@ -76,6 +78,7 @@ from .rig import (BUMP_HEIGHT, BUMP_HIDDEN_Z, SEA_JOINTS, STAND_HEIGHT, STIFF_JO
 
 MODELS = MODELS_DIR
 SHIPPED_FILE = MODELS / "coman" / "coman_walk_params.json"
+SHIPPED_3D_FILE = MODELS / "coman" / "coman_walk_params_3d.json"  # mode=3d's defaults (implied_defaults)
 WALKER_FILE = MODELS / "gh2010_walker" / "gh2010_walker_cmaes.json"
 LEG_LENGTH = STAND_HEIGHT  # hip axis (waist origin) to sole, straight leg [m]
 FALL_HEIGHT = 0.6 * LEG_LENGTH  # GH2010's fall criterion (hip below 0.6 leg lengths), scaled
@@ -93,6 +96,12 @@ def base_gains() -> tuple[dict[str, float], str]:
         if path.exists():
             return {k: float(v) for k, v in json.loads(path.read_text())["params"].items() if k in TUNABLE_GAINS}, path.name
     return {}, "code"
+
+
+@functools.cache
+def shipped_3d_params() -> dict[str, Any]:
+    """The shipped 3d set's parameters (gains, ``mode``, ``operator``, ``arm_control``)."""
+    return dict(json.loads(SHIPPED_3D_FILE.read_text())["params"])
 
 
 _BASE, _BASE_SOURCE = base_gains()
@@ -581,6 +590,13 @@ class ComanWalk(Experiment):
     main_signals = ("true/LKneeSag", "true/LHipSag", "sensors/l_ft_fz", "probes/waist_x", "probes/belt_speed")
     main_metrics = ("walk_time_s", "steps", "distance_m", "mean_speed_m_s", "stride_time_s", "walk_cost")
 
+    def implied_defaults(self, overrides: Mapping[str, Any]) -> dict[str, Any]:
+        """``mode=3d`` brings its own defaults: the shipped 3d gain set with the operator at the wrists
+        and torque-driven arms (``coman_walk_params_3d.json``); a planar set does not walk in 3d."""
+        if str(overrides.get("mode", "")) != "3d":
+            return {}
+        return {k: v for k, v in shipped_3d_params().items() if k != "mode"}
+
     def slot_table(self, rig: Rig, p: Mapping[str, Any]) -> tuple[Slot, ...]:
         """The arms slot follows the rig's arm drives (position servos or torque motors) and the operator."""
         period = rig.definition.control_period
@@ -671,16 +687,18 @@ class ComanWalk(Experiment):
         late = td["l"][(td["l"] >= p["settle_s"]) & (td["l"] <= walk)]
         m["stride_time_s"] = float(np.mean(np.diff(late))) if len(late) >= 2 else math.nan
         m["step_length_m"] = 0.5 * m["mean_speed_m_s"] * m["stride_time_s"]
-        knee_min, knee_swing, roll = [], [], []
+        knee_min, knee_swing, roll, knee_stance = [], [], [], []
         for s, J in (("l", "LKneeSag"), ("r", "RKneeSag")):
             knee = np.degrees(tr[f"true/{J}"])
             pitch = np.degrees(tr[f"probes/{s}_foot_pitch"])
             stances = detect_events(t, fz[s], thr).stances() if len(t) >= 3 else []
             wins = [tuple(np.searchsorted(t, [a, b])) for a, b in stances if a >= p["settle_s"] and b <= walk]
             knee_min += [float(np.min(knee[a:b])) for a, b in wins]
+            knee_stance += [knee[a:b] for a, b in wins if b > a]
             roll += [float(np.max(pitch[a:b])) for a, b in wins]
             knee_swing += [float(np.max(knee[b:c])) for (a, b), (c, _) in zip(wins[:-1], wins[1:])]
         m["knee_stance_min_deg"] = float(np.median(knee_min)) if knee_min else math.nan
+        m["knee_stance_mean_deg"] = float(np.mean(np.concatenate(knee_stance))) if knee_stance else math.nan
         m["swing_knee_max_deg"] = float(np.median(knee_swing)) if knee_swing else math.nan
         m["foot_roll_deg"] = float(np.median(roll)) if roll else math.nan
         mass = float(rig.model.body_subtreemass[rig.body_id("Waist")])

@@ -91,6 +91,7 @@ def campaign_config(experiment, *, optimizer: str, population: int | None, gener
     resolve_params(experiment.params + (SCENE_PARAM,), exp_fixed, what=f"{experiment.name} experiment")
     resolve_params(rig_def.params, rig_fixed, what=f"{rig_def.name} rig")
     defaults = {p.name: p.default for p in (*rig_def.params, *experiment.params, SCENE_PARAM)}
+    defaults.update(experiment.with_defaults(fixed))  # e.g. a mode's own parameter set
     initial = {}
     for name in experiment.tunable:
         declared = next(p for p in (*rig_def.params, *experiment.params) if p.name == name)
