@@ -137,6 +137,15 @@ def test_staged_cost_orders_the_stages_and_follows_eq_6():
     assert walker_on == pytest.approx(1.0 - math.exp(-1e-4 * 50.0 ** 2))
     assert staged_cost(60.0, 60.0, True, 0.5, 150.0) > staged_cost(60.0, 60.0, True, 0.5, 100.0)  # energy has a gradient
     assert staged_cost(60.0, 60.0, True, 0.56, 0.0) > 1.0  # outside the 0.05 m/s band: speed stage
+    # the knee term (issue 18, not in the seed): off by default; within the band it changes nothing;
+    # outside it raises the cost, and a knee on the stop never reaches the speed stage's costs
+    assert staged_cost(60.0, 60.0, True, 0.5, 100.0, knee_deg=-11.6) == staged_cost(60.0, 60.0, True, 0.5, 100.0)
+    on = dict(beta_knee=0.05, knee_band_deg=5.0)
+    assert staged_cost(60.0, 60.0, True, 0.5, 100.0, knee_deg=-4.0, **on) == staged_cost(60.0, 60.0, True, 0.5, 100.0)
+    assert staged_cost(60.0, 60.0, True, 0.5, 100.0, knee_deg=-11.6, **on) == pytest.approx(
+        1.0 - math.exp(-1e-4 * 100.0 ** 2) * math.exp(-0.05 * 6.6 ** 2))
+    assert staged_cost(60.0, 60.0, True, 0.5, 100.0, knee_deg=-8.0, **on) < staged_cost(
+        60.0, 60.0, True, 0.5, 100.0, knee_deg=-11.6, **on) < 1.0
 
 
 def test_umberger_isometric_full_activation_is_the_maintenance_heat():

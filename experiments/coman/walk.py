@@ -117,7 +117,8 @@ def reflex_params(p: Mapping[str, Any]) -> GHReflexParams:
 
 def staged_cost(walk_time: float, duration: float, full: bool, speed: float, energy_per_m: float,
                 beta_speed: float = 20.0, beta_energy: float = 1e-4, target: float = TARGET_SPEED,
-                band: float = 0.05) -> float:
+                band: float = 0.05, knee_deg: float = 0.0, knee_band_deg: float = 5.0,
+                beta_knee: float = 0.0) -> float:
     """Seed 001 §III-D staged objective as one cost to minimise (each stage below the previous):
 
     * not walked the whole run: 3 − walk_time / duration                          ∈ [2, 3]
@@ -126,12 +127,18 @@ def staged_cost(walk_time: float, duration: float, full: bool, speed: float, ene
 
     α = 1; β_speed = 20 s²/m² (f = 0.95 at 0.05 m/s off, 0.17 at 0.3 m/s off) and β_energy = 1e-4 m²/J²
     (f = 0.37 at 100 J/m, 0.06 at 170 J/m: the walking sets spend 150-200 J/m; 0.01 m²/J² made f = 0 for
-    every walker, a stage without a gradient) are choices here (the seed gives no values)."""
+    every walker, a stage without a gradient) are choices here (the seed gives no values).
+
+    Not in the seed (issue 18): with ``beta_knee`` > 0 the last stage is 1 − f(E) g(k̄), g = exp(−β_knee
+    max(|k̄| − knee_band_deg, 0)²) of the mean stance knee k̄ [deg]: resting on the knee's hard stop costs
+    no muscle work, so the energy stage alone rewards it (the seed's robot walks with its stance knee
+    near 0°). β_knee = 0 is the seed's objective as printed."""
     if not full:
         return 3.0 - min(max(walk_time / duration, 0.0), 1.0)
     if abs(speed - target) > band:
         return 2.0 - math.exp(-beta_speed * (speed - target) ** 2)
-    return 1.0 - math.exp(-beta_energy * energy_per_m ** 2)
+    knee = math.exp(-beta_knee * max(abs(knee_deg) - knee_band_deg, 0.0) ** 2) if beta_knee > 0 else 1.0
+    return 1.0 - math.exp(-beta_energy * energy_per_m ** 2) * knee
 
 
 class SuspensionRope:
@@ -580,6 +587,10 @@ class ComanWalk(Experiment):
         Param("noise_seed_offset", 0, "", "added to the run's seed for the SEA torque-sensor noise draws (a campaign "
               "sets it to the generation index)", 0, 10**9),
         Param("settle_s", 3.0, "s", "speed, stride and gait metrics are taken after this time", 0.0, 100.0),
+        Param("beta_knee", 0.0, "1/deg^2", "walk_cost: weight of the mean stance knee outside +-knee_band_deg in "
+              "the energy stage (not in the seed; 0: the seed's objective as printed; staged_cost)", 0.0, 10.0),
+        Param("knee_band_deg", 5.0, "deg", "walk_cost: mean stance knee band around 0 deg free of the knee term",
+              0.0, 90.0),
     )
     tunable = TUNABLE_GAINS
     cost_metric = "walk_cost"
@@ -716,8 +727,11 @@ class ComanWalk(Experiment):
         m["cost_of_transport"] = work / (mass * 9.81 * dist_w) if ok else math.nan
         m["metabolic_j_per_m"] = e_met / dist_w if met else math.nan
         m["metabolic_cot"] = e_met / (mass * 9.81 * dist_w) if met else math.nan
+        knee = m["knee_stance_mean_deg"]
         m["walk_cost"] = staged_cost(walk, p["duration_s"], full, m["mean_speed_m_s"] if full else 0.0,
-                                     m["metabolic_j_per_m"] if met else 1e3)
+                                     m["metabolic_j_per_m"] if met else 1e3,
+                                     knee_deg=knee if math.isfinite(knee) else 90.0,
+                                     knee_band_deg=p["knee_band_deg"], beta_knee=p["beta_knee"])
         if p["operator"] and ARM_FORCE.format(s="l", a="x") in tr:  # the arms' controller's eq. (5) force
             f = np.abs(np.column_stack([tr[ARM_FORCE.format(s="l", a=a)] for a in "xyz"]))[t >= p["settle_s"]]
             if len(f):
