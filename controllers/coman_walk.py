@@ -70,6 +70,7 @@ class ComanLegs:
         self.period, self.law = period, law
         self.pd = JointPD(pd_kp, pd_kd)
         self._cmd = {f"{j}_torque_ref": 0.0 for j in SEA_JOINTS}
+        self._cmd_keys = tuple(f"{j}_torque_ref" for j in GH_ORDER)  # in the law's output order
         self._cmd.update({f"{j}_position": 0.0 for j in WAIST_JOINTS + LEG_STIFF_JOINTS})
         self.active = False
 
@@ -110,8 +111,7 @@ class ComanLegs:
         else:
             tau = self.pd.torque(np.asarray(v[self._iref]), np.asarray(v[self._iq]), np.asarray(v[self._iv]))
         cmd = self._cmd
-        for j, x in zip(GH_ORDER, tau.tolist()):
-            cmd[f"{j}_torque_ref"] = x
+        cmd.update(zip(self._cmd_keys, tau.tolist()))
         return cmd
 
     def signals(self) -> Mapping[str, float]:

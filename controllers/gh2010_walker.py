@@ -117,15 +117,13 @@ class GH2010Control:
             self._started = True
         out = self.law.step_sensors(self._layout, GH_SIGN, GH_OFFSET, v, self._phi, self._cmdv)
         cmd = self._cmd
-        for i, j in enumerate(JOINTS):
-            cmd[j] = out[i]
+        cmd.update(zip(JOINTS, out.tolist()))  # Python floats in one call, not one numpy read per joint
         return cmd
 
     def signals(self) -> Mapping[str, float]:
-        s, stim, sig = self._signals, self.law.reflex.stim, self.law.reflex.signals
-        for i, k in enumerate(STIM_NAMES):
-            s[k] = stim[i]
-        s["stance_l"], s["stance_r"], s["ds_l"], s["ds_r"] = sig[0], sig[1], sig[2], sig[3]
+        s = self._signals
+        s.update(zip(STIM_NAMES, self.law.reflex.stim.tolist()))
+        s["stance_l"], s["stance_r"], s["ds_l"], s["ds_r"] = self.law.reflex.signals[:4].tolist()
         return s
 
 

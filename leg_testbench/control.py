@@ -5,7 +5,8 @@ A controller sees only sensor readings and writes only actuator commands: it nev
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import operator
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -54,6 +55,15 @@ class Controller(Protocol):
     def step(self, t: float, y: Mapping[str, float | np.ndarray]) -> Mapping[str, float]: ...
 
     def signals(self) -> Mapping[str, float]: ...
+
+
+def values_at(keys: Sequence[str]):
+    """A function mapping -> tuple of its values at ``keys``, in that order (operator.itemgetter, a
+    tuple for one key too): one call where a loop over the keys costs ~0.2 us a key."""
+    if len(keys) == 1:
+        key = keys[0]
+        return lambda mapping: (mapping[key],)
+    return operator.itemgetter(*keys) if keys else (lambda mapping: ())
 
 
 class SignalFrame(Mapping):

@@ -25,7 +25,7 @@ import numpy as np
 
 from . import kernels
 from .actuators import DriveLimits
-from .control import Controller, RigIO, SignalFrame, SignalInfo
+from .control import Controller, RigIO, SignalFrame, SignalInfo, values_at
 from .errors import ControllerFault, Interrupted, SimulationFailed
 from .rig import Rig
 from .sensing import SensorSuite
@@ -197,6 +197,7 @@ class Runner:
         model = rig.model
         self.io = rig_io(rig, sensors, input_infos, self.devices)
         self.command_names = tuple(a.name for a in self.io.actuators)
+        self._get_commands = values_at(self.command_names)
         self.frame = SignalFrame(sensors.names + tuple(i.name for i in input_infos))
         self._n_sensors = len(sensors.names)  # the inputs follow the sensors in the frame
         self._sensor_values = self.frame.values[:self._n_sensors]
@@ -243,12 +244,11 @@ class Runner:
         except Exception as exc:  # noqa: BLE001 - a controller's fault ends the run, not the program
             raise ControllerFault(f"controller step at t={t:.4f} s: {type(exc).__name__}: {exc}") from exc
         hold = self.hold
-        total = 0.0
-        try:
-            for i, name in enumerate(self.command_names):
-                hold[i] = command[name]
-                total += hold[i]
-        except (KeyError, TypeError):
+        try:  # one tuple, one array write: per-element numpy writes cost ~0.2 us each
+            commanded = self._get_commands(command)
+            hold[:] = commanded
+            total = sum(commanded)
+        except (KeyError, TypeError, ValueError):
             raise ControllerFault(command_problem(command, self.command_names, "controller")) from None
         if len(command) != len(self.command_names):
             raise ControllerFault(command_problem(command, self.command_names, "controller"))
@@ -262,8 +262,8 @@ class Runner:
         row[self._off_cmd:self._off_sig] = hold
         signals = self.controller.signals()
         try:
-            for j, key in enumerate(self._signal_keys, self._off_sig):
-                row[j] = signals[key]
+            if self._signal_keys:
+                row[self._off_sig:self._off_true] = self._get_signals(signals)
         except Exception as exc:  # noqa: BLE001 - signals() must keep the keys it had at reset
             raise ControllerFault(f"controller signals() at t={t:.4f} s: {type(exc).__name__}: {exc}") from exc
         if self._joint_qpos_range is not None:  # a slice copy costs a third of a gather
@@ -298,6 +298,7 @@ class Runner:
             reset_fault = exc if isinstance(exc, SimulationFailed) else ControllerFault(
                 f"controller reset: {type(exc).__name__}: {exc}")
         self._signal_keys = signal_keys
+        self._get_signals = values_at(signal_keys)
         names = (("time",) + tuple(f"sensors/{n}" for n in self.sensors.names)
                  + tuple(info.name for source in self.inputs for info in source.infos)
                  + tuple(f"commands/{n}" for n in self.command_names)

@@ -12,6 +12,7 @@ import pytest
 from mcap.reader import make_reader
 
 import leg_testbench as lt
+from leg_testbench import kernels
 from leg_testbench.control import SignalFrame
 from leg_testbench.experiment import prepare
 from leg_testbench.registry import get_experiment
@@ -139,7 +140,10 @@ def test_describe_lists_what_each_shipped_controller_reads_and_writes(name):
         runner.frame = tracking_frame(runner.frame.names)
         runner.frame.values[:] = 0.0
         frames = {prepared.slots[0].name: runner.frame}
-    result = runner.run(duration, prepared.setup.initial_qpos)
+    # on the reference implementations: a compiled controller tick (int2bot) reads its frame inside
+    # numba, where the tracking array sees nothing; the reference reads the same entries in Python
+    with kernels.reference_implementations():  # controllers pick their implementation at reset
+        result = runner.run(duration, prepared.setup.initial_qpos)
     assert result.status in ("ok",) + get_experiment(name).scored_statuses
     written = {s: sorted(a.name for a in (e.io.actuators)) for s, e in
                ((e.slot.name, e) for e in getattr(prepared.controller, "_entries", []))} or \

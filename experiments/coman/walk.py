@@ -378,6 +378,7 @@ class WalkProbe:
         self.sea = sea_device(rig)
         self._rotor_dofs = [rig.dof_adr(f"{j}_rotor") for j in SEA_JOINTS]
         self._belt_dof: int | None = None  # the belt's dof, known once the treadmill has been reset
+        self._data = None  # the MjData whose array views are cached below
         self.soles = [mujoco.mj_name2id(rig.model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in ("l_foot", "r_foot")]
         self._vel = np.zeros(6)
         self.names = ("waist_x", "waist_z", "waist_pitch", "belt_speed", "belt_travel", "motor_power_pos",
@@ -388,16 +389,20 @@ class WalkProbe:
         # Python floats and one list per MjData array: numpy's per-call cost on 3x3 rotations would
         # exceed the physics step here (this runs at every control tick)
         w = self.waist
-        xpos, xmat = data.xpos, data.xmat
-        x, _, z = xpos[w].tolist()
+        if self._belt_dof is None:
+            self._belt = next(iter(self.tm.belts.values()))  # coman's treadmill has one belt
+            self._belt_dof = self._belt.dadr
+        if data is not self._data:  # MjData's array properties build a new view at every access
+            self._data, self._xpos, self._xmat, self._qpos, self._qvel = data, data.xpos, data.xmat, data.qpos, data.qvel
+        xmat = self._xmat
+        x, _, z = self._xpos[w].tolist()
         R = xmat[w].tolist()  # row-major 3x3: R[0, 0] = R[0], R[2, 0] = R[6]
         out[0], out[1], out[2] = x, z, math.atan2(-R[6], R[0])
-        qvel = data.qvel.tolist()
-        if self._belt_dof is None:
-            self._belt_dof = next(iter(self.tm.belts.values())).dadr  # coman's treadmill has one belt
+        qvel = self._qvel.tolist()
         belt_speed = -qvel[self._belt_dof]  # Treadmill.belt_speed, without its name lookup
         out[3] = belt_speed
-        out[4] = self.tm.belt_travel(data)
+        belt = self._belt
+        out[4] = -(float(self._qpos[belt.qadr]) + belt.offset)  # Treadmill.belt_travel, without its lookup
         power = 0.0  # positive SEA motor power, summed in joint order as np.sum does for six terms
         for torque, dof in zip(self.sea.motor_torque.tolist(), self._rotor_dofs):
             p = torque * qvel[dof]
