@@ -214,3 +214,22 @@ def test_post_step_before_tick_runs_only_after_the_step_that_a_tick_follows():
     np.testing.assert_allclose(before.times, np.asarray(controller.calls[1:] + [0.2]), atol=1e-9)
     at_ticks = [every.qvel[i] for i, t in enumerate(every.times) if min(abs(t - c) for c in before.times) < 1e-9]
     assert at_ticks == before.qvel
+
+
+@pytest.mark.parametrize("order", [[0, 1, 2, 3, 4], [4, 0, 3, 1, 2], [3, 1], [1, 2, 3, 4]])
+def test_unlimited_drives_copy_each_command_to_its_actuator(order):
+    """DriveLimits.apply_unlimited takes a slice, a fancy index or a loop depending on how commands and
+    ctrl entries line up; each command lands on its own actuator and nothing else changes."""
+    from leg_testbench.actuators import DriveLimits
+
+    joints = "".join(f'<body><joint name="j{i}" axis="0 1 0"/><geom size=".1" mass="1"/></body>' for i in range(5))
+    motors = "".join(f'<motor name="m{i}" joint="j{i}"/>' for i in range(5))
+    model = mujoco.MjModel.from_xml_string(f"<mujoco><worldbody>{joints}</worldbody><actuator>{motors}</actuator></mujoco>")
+    data = mujoco.MjData(model)
+    data.ctrl[:] = -1.0
+    drives = DriveLimits.for_actuators(model, [f"m{i}" for i in order], ())
+    command = np.arange(1.0, len(order) + 1.0)
+    drives.apply_unlimited(data, command)
+    expected = np.full(5, -1.0)
+    expected[order] = command
+    assert data.ctrl.tolist() == expected.tolist()
