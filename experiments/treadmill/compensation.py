@@ -111,9 +111,10 @@ class _PlateProbe:
         self.rng = np.random.default_rng(self.seed)
         self._speed = self._pending = self.treadmill.belt_speed(data, "belt")
         self._moment = self._artifact = 0.0
+        self._qvel, self._dof = data.qvel, self.treadmill.belts["belt"].dadr  # one view, not one per step
 
     def control(self, model, data) -> None:
-        self._pending = self.treadmill.belt_speed(data, "belt")
+        self._pending = -float(self._qvel[self._dof])  # Treadmill.belt_speed without its name lookup
 
     def post_step(self, model, data) -> None:
         tm = self.treadmill

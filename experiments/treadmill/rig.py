@@ -85,10 +85,12 @@ class BeltDrive:
         data.ctrl[self._reg] = self.speed
         data.ctrl[self._act] = -self.speed
         self._t = float(data.time)
+        self._ctrl = data.ctrl  # one view for the run (MjData builds a new one at every access)
 
     def control(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         t = data.time
-        target = min(max(float(data.ctrl[self._reg]), self._lo), self._hi)
+        ctrl = self._ctrl
+        target = min(max(float(ctrl[self._reg]), self._lo), self._hi)
         if target != self.target:
             self.target = target
             rate = (target - self.speed) / self.interval
@@ -99,7 +101,7 @@ class BeltDrive:
                 speed, self.rate = target, 0.0
             self.speed = speed
         self._t = t
-        data.ctrl[self._act] = -self.speed
+        ctrl[self._act] = -self.speed
 
 
 def edit_spec(spec: mujoco.MjSpec, p: Mapping[str, Any]) -> None:
