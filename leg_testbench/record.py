@@ -247,6 +247,8 @@ class _ArrowColumns:
         self._offsets = pa.array(np.arange(rows_max + 1, dtype=np.int32))  # one value per row
         self._fields: list[pa.Field] = []
         self._arrays: list[pa.Array] = []
+        self._named: dict[tuple[str, str], pa.Field] = {}  # (entity, component) -> its field, built once
+        self._schema: pa.Schema | None = None  # the last batch's schema, reused while its fields repeat
 
     def start(self, t: np.ndarray) -> None:
         self._fields = [self.time_field]
@@ -261,11 +263,20 @@ class _ArrowColumns:
             inner = pa.FixedSizeListArray.from_arrays(flat, type=template.type.value_type)
         offsets = self._offsets[:len(values) + 1]
         self._arrays.append(pa.ListArray.from_arrays(offsets, inner, type=template.type))
-        meta = {**template.metadata, b"rerun:entity_path": entity.encode()}
-        self._fields.append(template.with_name(f"{entity}:{template.name}").with_metadata(meta))
+        key = (entity, template.name)
+        field = self._named.get(key)
+        if field is None:  # the same field for every chunk: built once (with_metadata costs ~20 us)
+            meta = {**template.metadata, b"rerun:entity_path": entity.encode()}
+            field = self._named[key] = template.with_name(f"{entity}:{template.name}").with_metadata(meta)
+        self._fields.append(field)
 
     def batch(self) -> pa.RecordBatch:
-        return pa.RecordBatch.from_arrays(self._arrays, schema=pa.schema(self._fields))
+        schema = self._schema
+        if schema is None or len(schema) != len(self._fields) or any(
+                a is not b for a, b in zip(self._cached_fields, self._fields)):
+            schema = self._schema = pa.schema(self._fields)
+            self._cached_fields = list(self._fields)
+        return pa.RecordBatch.from_arrays(self._arrays, schema=schema)
 
 
 class _RerunWriter:
