@@ -101,3 +101,31 @@ def test_no_ray_process_outlives_a_sigkilled_driver(tmp_path):
     while time.monotonic() < deadline and [p for p in ray_processes if _alive(p)]:
         time.sleep(0.5)
     assert not [p for p in ray_processes if _alive(p)]
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_stops_a_serial_campaign_and_scores_no_candidate(signum, tmp_path):
+    """With --workers 1 the evaluations run in the driver, whose runner turns a signal into a run
+    status: the campaign must still stop (exit 128 + signum, resumable) instead of scoring that
+    candidate as the worst and going on."""
+    out = tmp_path / "campaign"
+    driver = subprocess.Popen([sys.executable, "-m", "leg_testbench.cli", "optimize", "int2bot-squat",
+                               "--workers", "1", "--population", "4", "--generations", "50",
+                               "--duration", "4", "--quiet", "--out", str(out)],
+                              start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    evaluations = out / "evaluations.jsonl"
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and driver.poll() is None:
+        if evaluations.exists() and len(evaluations.read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.05)
+    time.sleep(0.3)  # inside the next evaluation's run
+    driver.send_signal(signum)
+    try:
+        _, err = driver.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        driver.kill()
+        pytest.fail("the serial campaign went on after the signal")
+    assert driver.returncode == 128 + signum, err
+    assert "--resume" in err
+    assert '"interrupted"' not in evaluations.read_text()

@@ -20,7 +20,7 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import BadInput
+from ..errors import BadInput, Interrupted
 from .base import FAILED_COST
 from .reaper import watch
 
@@ -67,6 +67,7 @@ def evaluate(spec: EvaluationSpec, index: int, params: Mapping[str, float]) -> E
         prepared = prepare(experiment, {**spec.fixed, **params}, spec.seed, spec.duration, rig_cache=_RIG_CACHE)
         result = prepared.runner().run(prepared.params["duration_s"], prepared.setup.initial_qpos,
                                        wall_timeout=spec.timeout)
+        _stop_if_interrupted(result)
         if result.status != "ok" and result.status not in experiment.scored_statuses:
             return Evaluation(index, params, FAILED_COST, result.status, result.message, time.perf_counter() - t0)
         baseline = None
@@ -76,6 +77,7 @@ def evaluate(spec: EvaluationSpec, index: int, params: Mapping[str, float]) -> E
                             rig_cache=_RIG_CACHE)
             baseline = other.runner().run(other.params["duration_s"], other.setup.initial_qpos,
                                           wall_timeout=spec.timeout)
+            _stop_if_interrupted(baseline)
         metrics = prepared.metrics(result, baseline)
         cost = float(metrics[spec.cost_metric])
         if not math.isfinite(cost):
@@ -85,6 +87,18 @@ def evaluate(spec: EvaluationSpec, index: int, params: Mapping[str, float]) -> E
     except Exception as exc:  # a crashing evaluation must not end the campaign
         last = traceback.format_exception_only(type(exc), exc)[-1].strip()
         return Evaluation(index, params, FAILED_COST, "error", last, time.perf_counter() - t0)
+
+
+def _stop_if_interrupted(result) -> None:
+    """A run the user's signal stopped is the campaign's stop, not a failed candidate: the runner
+    turns the signal into status ``interrupted`` (so a plain run keeps its partial trace); an
+    evaluation in this process (``--workers 1``) raises it again, so the campaign ends resumable
+    and the candidate is not scored as the worst."""
+    if result.status == "interrupted":
+        import signal
+
+        name = result.message.split()[2] if result.message.startswith("interrupted by ") else "SIGINT"
+        raise Interrupted(int(getattr(signal.Signals, name, signal.SIGINT)))
 
 
 def _needs_baseline(metric: str) -> bool:
