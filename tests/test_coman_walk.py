@@ -269,15 +269,16 @@ def test_bumps_can_grow_during_a_run():
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral(seed):
-    """The 3d set (models/coman/coman_walk_params_3d.json: mode=3d, operator, arm impedance) takes steps
-    for 8 s on the belt without falling on each of seeds 0-2 (it falls after 11-14 s), and the left
+    """The passive operator's 3d set (models/coman/coman_walk_params_3d_passive.json: mode=3d, operator, arm
+    impedance; optimised under the passive operator) takes steps for 8 s on the belt without falling on
+    each of seeds 0-2 (it falls after 11-14 s), and the left
     arm's impedance force is mostly lateral (seed Fig. 4: "two orders of magnitude"; here 53-60 over
     these 8 s, also with the start perturbed by 1e-9). The sagittal part is the joint damping's, so it
     grows when the arms swing about their joints: without the motors' reflected inertia
     (arm_rotor_inertia=0, free links) the ratio falls below half (seed 0: 12)."""
     from leg_testbench.experiments.coman.walk import MODELS
 
-    params = json.loads((MODELS / "coman" / "coman_walk_params_3d.json").read_text())["params"]
+    params = json.loads((MODELS / "coman" / "coman_walk_params_3d_passive.json").read_text())["params"]
     ratio = {}
     for rotor in ((0.1, 0.0) if seed == 0 else (0.1,)):
         # the operator the set was optimised with: the passive one (the active one: test below)
@@ -292,6 +293,24 @@ def test_3d_set_walks_with_the_operator_and_the_arm_force_is_lateral(seed):
     assert ratio[0.1] >= 20.0
     if 0.0 in ratio:
         assert ratio[0.0] < 0.5 * ratio[0.1]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_3d_set_outwalks_the_passive_operators_set_under_the_active_operator(seed):
+    """Issue 18: `--set mode=3d` (the shipped 3d set, optimised under the active operator) walks 8 s
+    without falling on each of seeds 0-2 (measured 40 s runs, seeds 0-4, also with the start perturbed
+    by 1e-9: 9-14 steps, falls after 9.4-14.0 s; the seed's robot: 50 steps), while the set optimised
+    under the passive operator falls within 8 s under the active one (at 6.3 s on seeds 0-2)."""
+    from leg_testbench.experiments.coman.walk import MODELS
+
+    pr = prepare(WALK, {"mode": "3d"}, seed, 8.0)
+    assert pr.params["operator"] and pr.params["operator_model"] == "active"
+    m = pr.metrics(pr.runner().run(8.0, pr.setup.initial_qpos))
+    assert not m["fell"] and m["steps"] >= 6
+    passive_set = json.loads((MODELS / "coman" / "coman_walk_params_3d_passive.json").read_text())["params"]
+    old = prepare(WALK, passive_set, seed, 8.0)
+    assert old.params["operator_model"] == "active"
+    assert old.metrics(old.runner().run(8.0, old.setup.initial_qpos))["fell"]
 
 
 def test_bump_set_clears_bumps_that_stop_the_shipped_set():
@@ -489,9 +508,8 @@ def test_active_operator_roll_stiffness_exceeds_mgh_and_keeps_the_delayed_roll_m
 
 def test_3d_set_with_the_active_operator_records_its_lateral_forces():
     """mode=3d with the operator uses the active one by default. Its lateral wrist forces are the probes
-    operator_fy_l/r (seed Fig. 4's lateral forces), within the force limit, and the Fig. 4 metric is computed.
-    With the 3d set (optimised under the passive operator) it walks 6 steps and falls at 6.3 s on each of
-    seeds 0-2 (20 s runs; the passive operator: 13 / 17 / 12 steps), so this run is 5 s (seed 0)."""
+    operator_fy_l/r (seed Fig. 4's lateral forces), within the force limit, and the Fig. 4 metric is computed
+    (the shipped 3d set, optimised under the active operator; 5 s, seed 0)."""
     from leg_testbench.experiments.coman.walk import MODELS
 
     params = json.loads((MODELS / "coman" / "coman_walk_params_3d.json").read_text())["params"]
