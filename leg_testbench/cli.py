@@ -239,7 +239,7 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         experiment = get_experiment(args.experiment)
         config = campaign_config(experiment, optimizer=args.optimizer, population=args.population,
                                  generations=args.generations, seed=args.seed, fixed=_parse_sets(args.set),
-                                 duration=args.duration, timeout=args.timeout)
+                                 duration=args.duration, timeout=args.timeout, repeats=args.repeats)
         out_dir = Path(args.out) if args.out else default_out_dir(f"optimize-{experiment.name}")
         campaign = Campaign.create(out_dir, config)
     from .errors import Interrupted
@@ -425,6 +425,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="fixed parameter for every evaluation")
     p.add_argument("--duration", type=float, help="simulated seconds per evaluation (default: the experiment's)")
     p.add_argument("--timeout", type=float, help="wall-clock seconds per evaluation before it counts as failed")
+    p.add_argument("--repeats", type=int, default=1, help="runs per candidate on seeds SEED, SEED+1, ...; its cost "
+                   "is the worst of them (a walker chosen for one lucky noise draw falls on the next; default 1)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_optimize)
 

@@ -250,3 +250,31 @@ def test_experiments_may_score_runs_that_stopped(tmp_path, monkeypatch):
     monkeypatch.setattr(SQUAT, "scored_statuses", ("safety_stop",))
     scored = evaluate(spec, 0, {"fc_coulomb_ratio": 0.8})
     assert scored.status == "safety_stop" and 0 < scored.cost < FAILED_COST
+
+
+def test_repeats_score_a_candidate_by_its_worst_seed(tmp_path, monkeypatch):
+    """--repeats K: each candidate runs on seeds SEED .. SEED+K-1 and its cost is the worst of them, so
+    a walker chosen for one lucky noise draw does not win; the setting survives a resume."""
+    from leg_testbench.optimize.backends import EvaluationSpec, evaluate
+
+    original = type(SQUAT).metrics
+
+    def seeded(self, run):  # a cost that depends on the seed (the squat's own does not)
+        m = original(self, run)
+        m["mean_abs_error_after_deg"] += 0.1 * (run.seed % 3)
+        return m
+
+    monkeypatch.setattr(type(SQUAT), "metrics", seeded)
+    spec = EvaluationSpec("int2bot-squat", {}, "mean_abs_error_after_deg", 4, 4.5)
+    single = [evaluate(EvaluationSpec("int2bot-squat", {}, "mean_abs_error_after_deg", s, 4.5), 0, {}).cost
+              for s in (4, 5, 6)]
+    repeated = evaluate(EvaluationSpec("int2bot-squat", {}, "mean_abs_error_after_deg", 4, 4.5, None, 3), 0, {})
+    assert len(set(single)) == 3 and repeated.cost == max(single) == single[1]
+    assert repeated.message.startswith("worst of 3 seeds")
+    assert evaluate(spec, 0, {}).cost == single[0]  # one run: its own seed
+    config = squat_config(repeats=2)
+    assert config.spec().repeats == 2
+    Campaign.create(tmp_path / "r", config)
+    assert Campaign.resume(tmp_path / "r").config.repeats == 2
+    with pytest.raises(BadInput, match="repeats"):
+        squat_config(repeats=0)

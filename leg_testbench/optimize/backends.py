@@ -35,6 +35,7 @@ class EvaluationSpec:
     seed: int = 0
     duration: float | None = None
     timeout: float | None = None  # wall-clock seconds per evaluation
+    repeats: int = 1  # runs per candidate, seeds seed .. seed + repeats - 1; the cost is the worst
 
 
 @dataclass
@@ -55,7 +56,24 @@ _RIG_CACHE: dict = {}
 
 
 def evaluate(spec: EvaluationSpec, index: int, params: Mapping[str, float]) -> Evaluation:
-    """Run one candidate; any failure becomes FAILED_COST with the reason, never an exception."""
+    """Run one candidate (``spec.repeats`` times, on consecutive seeds: the worst of them counts, so a
+    candidate is not chosen for one lucky noise draw); any failure becomes FAILED_COST with the reason,
+    never an exception."""
+    t0 = time.perf_counter()
+    worst: Evaluation | None = None
+    for k in range(max(int(spec.repeats), 1)):
+        one = _evaluate_once(spec, spec.seed + k, index, params)
+        if worst is None or one.cost > worst.cost:
+            worst = one
+        if one.cost >= FAILED_COST:
+            break
+    worst.wall_s = time.perf_counter() - t0
+    if spec.repeats > 1 and worst.cost < FAILED_COST:
+        worst.message = f"worst of {spec.repeats} seeds; {worst.message}".rstrip("; ")
+    return worst
+
+
+def _evaluate_once(spec: EvaluationSpec, seed: int, index: int, params: Mapping[str, float]) -> Evaluation:
     from ..registry import get_experiment
 
     from ..experiment import prepare
@@ -64,7 +82,7 @@ def evaluate(spec: EvaluationSpec, index: int, params: Mapping[str, float]) -> E
     params = {k: float(v) for k, v in params.items()}
     try:
         experiment = get_experiment(spec.experiment)
-        prepared = prepare(experiment, {**spec.fixed, **params}, spec.seed, spec.duration, rig_cache=_RIG_CACHE)
+        prepared = prepare(experiment, {**spec.fixed, **params}, seed, spec.duration, rig_cache=_RIG_CACHE)
         result = prepared.runner().run(prepared.params["duration_s"], prepared.setup.initial_qpos,
                                        wall_timeout=spec.timeout)
         _stop_if_interrupted(result)
@@ -73,7 +91,7 @@ def evaluate(spec: EvaluationSpec, index: int, params: Mapping[str, float]) -> E
         baseline = None
         overrides = experiment.baseline(prepared.params)
         if overrides is not None and _needs_baseline(spec.cost_metric):
-            other = prepare(experiment, {**spec.fixed, **params, **overrides}, spec.seed, spec.duration,
+            other = prepare(experiment, {**spec.fixed, **params, **overrides}, seed, spec.duration,
                             rig_cache=_RIG_CACHE)
             baseline = other.runner().run(other.params["duration_s"], other.setup.initial_qpos,
                                           wall_timeout=spec.timeout)

@@ -53,9 +53,11 @@ class CampaignConfig:
     options: dict[str, Any] = field(default_factory=dict)  # optimiser options (neighbours, elites, ...)
     # the optimiser's own seed when it differs from the evaluations' (a multi-phase experiment: hip-robot-bbo)
     optimizer_seed: int | None = None
+    repeats: int = 1  # runs per candidate on consecutive seeds; its cost is the worst (--repeats)
 
     def spec(self) -> EvaluationSpec:
-        return EvaluationSpec(self.experiment, self.fixed, self.cost_metric, self.seed, self.duration, self.timeout)
+        return EvaluationSpec(self.experiment, self.fixed, self.cost_metric, self.seed, self.duration, self.timeout,
+                              self.repeats)
 
     def space(self) -> ParameterSpace:
         return ParameterSpace.from_bounds(self.bounds)
@@ -69,7 +71,8 @@ DEFAULT_POPULATION = {"pso": 50, "bbo": 40, "cmaes": 12}  # seed 002 §4.2; seed
 
 def campaign_config(experiment, *, optimizer: str, population: int | None, generations: int, seed: int = 0,
                     fixed: Mapping[str, Any] | None = None, duration: float | None = None,
-                    timeout: float | None = None, options: Mapping[str, Any] | None = None) -> CampaignConfig:
+                    timeout: float | None = None, options: Mapping[str, Any] | None = None,
+                    repeats: int = 1) -> CampaignConfig:
     """A campaign over ``experiment.tunable``; the initial candidate is the nominal parameter set
     (the experiment's and rig's defaults, or a value fixed with --set for a tunable key)."""
     from ..registry import get_rig
@@ -84,6 +87,8 @@ def campaign_config(experiment, *, optimizer: str, population: int | None, gener
     check_duration(duration)
     if timeout is not None and not timeout > 0:
         raise BadInput(f"--timeout must be > 0, got {timeout}")
+    if not isinstance(repeats, int) or repeats < 1:
+        raise BadInput(f"--repeats must be a whole number of at least 1, got {repeats}")
     fixed = dict(fixed or {})
     rig_def = get_rig(experiment.rig)
     # unknown keys and bad values are bad input now, not a failure in every worker
@@ -100,7 +105,7 @@ def campaign_config(experiment, *, optimizer: str, population: int | None, gener
                           population=int(population or DEFAULT_POPULATION.get(optimizer, 20)),
                           generations=int(generations), bounds={k: tuple(v) for k, v in experiment.tunable.items()},
                           initial=initial, cost_metric=experiment.cost_metric, seed=seed, fixed=fixed,
-                          duration=duration, timeout=timeout, options=dict(options or {}))
+                          duration=duration, timeout=timeout, options=dict(options or {}), repeats=int(repeats))
 
 
 def _key(params: Mapping[str, float], overrides: Mapping[str, Any] | None = None) -> str:
