@@ -185,6 +185,7 @@ class SensorSuite:
         self._noise_block = np.zeros((0, 2, n))
         self._noise_next = 0
         self._use_kernel = kernels.enabled()
+        self._views = None  # (data, its qpos, sensordata, actuator_force views), kept between ticks
 
     def reset(self, data: mujoco.MjData) -> None:
         """Start a new run: encoders read the current pose, filters and delay lines are filled."""
@@ -207,7 +208,10 @@ class SensorSuite:
         if self._any_gauss or self._any_unif:
             self._draw_noise()
         self._ints[3] = self._primed
-        _measure_kernel(data.qpos, data.sensordata, data.actuator_force, self._ints, self._floats,
+        views = self._views
+        if views is None or views[0] is not data:  # MjData builds a new array view at every access
+            views = self._views = (data, data.qpos, data.sensordata, data.actuator_force)
+        _measure_kernel(views[1], views[2], views[3], self._ints, self._floats,
                         self._noise_row, self._now if into is None else into)
 
     def _draw_noise(self) -> None:
