@@ -306,7 +306,7 @@ def test_the_3d_set_outwalks_the_passive_operators_set_under_the_active_operator
     pr = prepare(WALK, {"mode": "3d"}, seed, 8.0)
     assert pr.params["operator"] and pr.params["operator_model"] == "active"
     m = pr.metrics(pr.runner().run(8.0, pr.setup.initial_qpos))
-    assert not m["fell"] and m["steps"] >= 6
+    assert not m["fell"] and m["steps"] >= 5  # walking, not standing (measured: 6 on each seed, also perturbed)
     passive_set = json.loads((MODELS / "coman" / "coman_walk_params_3d_passive.json").read_text())["params"]
     old = prepare(WALK, passive_set, seed, 8.0)
     assert old.params["operator_model"] == "active"
