@@ -55,14 +55,14 @@ class DriveLimits:
                                   float(drive.peak_power)))
         self.actuator_ids = np.array(ids, dtype=np.intp)
         self.saturated_steps = np.zeros(len(ids), dtype=np.int64)
-        # the unlimited copy in one numpy call (a slice when commands and ctrl entries line up):
+        # the unlimited copy in one numpy call, a slice where commands and ctrl entries line up:
         # per-element writes cost ~0.2 us each, 23 of them more than a COMAN tick's sensors
         slots = [slot for slot, _ in self._free]
         free_ids = [aid for _, aid in self._free]
         self._free_slots, self._free_ids = np.array(slots, dtype=np.intp), np.array(free_ids, dtype=np.intp)
-        in_order = slots == list(range(len(slots))) and free_ids == list(range(free_ids[0], free_ids[0] + len(free_ids))) \
-            if free_ids else False
-        self._free_slice = (slice(0, len(slots)), slice(free_ids[0], free_ids[0] + len(free_ids))) if in_order else None
+        n = len(slots)
+        lined_up = n > 0 and slots == list(range(n)) and free_ids == list(range(free_ids[0], free_ids[0] + n))
+        self._free_slice = (slice(0, n), slice(free_ids[0], free_ids[0] + n)) if lined_up else None
 
     @classmethod
     def for_actuators(cls, model: mujoco.MjModel, names, drives) -> "DriveLimits":
@@ -88,12 +88,8 @@ class DriveLimits:
         if self._free_slice is not None:
             commands, entries = self._free_slice
             data.ctrl[entries] = command[commands]
-        elif len(self._free) > 3:
+        elif self._free:
             data.ctrl[self._free_ids] = command[self._free_slots]
-        else:
-            ctrl = data.ctrl
-            for slot, aid in self._free:
-                ctrl[aid] = command[slot]
 
     def apply_limited(self, data: mujoco.MjData, command: np.ndarray) -> None:
         """The speed-limited drives: at every physics step, as the limit moves with the joint speed."""

@@ -248,7 +248,6 @@ class _ArrowColumns:
         self._fields: list[pa.Field] = []
         self._arrays: list[pa.Array] = []
         self._named: dict[tuple[str, str], pa.Field] = {}  # (entity, component) -> its field, built once
-        self._schema: pa.Schema | None = None  # the last batch's schema, reused while its fields repeat
 
     def start(self, t: np.ndarray) -> None:
         self._fields = [self.time_field]
@@ -271,12 +270,7 @@ class _ArrowColumns:
         self._fields.append(field)
 
     def batch(self) -> pa.RecordBatch:
-        schema = self._schema
-        if schema is None or len(schema) != len(self._fields) or any(
-                a is not b for a, b in zip(self._cached_fields, self._fields)):
-            schema = self._schema = pa.schema(self._fields)
-            self._cached_fields = list(self._fields)
-        return pa.RecordBatch.from_arrays(self._arrays, schema=schema)
+        return pa.RecordBatch.from_arrays(self._arrays, schema=pa.schema(self._fields))
 
 
 class _RerunWriter:

@@ -67,6 +67,7 @@ class RunResult:
     trace: Trace
     drive_saturation: dict[str, float] = field(default_factory=dict)  # fraction of steps saturated
     cpu_time: float = 0.0  # CPU time of the process in the stepping loop alone [s] (bench figures)
+    signum: int | None = None  # the signal that stopped the run (status "interrupted"), else None
 
     @property
     def realtime_factor(self) -> float:
@@ -321,13 +322,14 @@ class Runner:
         self._next_tick = data.time
         self._last = self._rows[0]
         steps_total = int(round(duration / model.opt.timestep))
-        post = [d for d in self.devices if hasattr(d, "post_step") and not getattr(d, "post_step_before_tick", False)]
-        before_tick = [d for d in self.devices if hasattr(d, "post_step") and getattr(d, "post_step_before_tick", False)]
+        stepped = [d for d in self.devices if hasattr(d, "post_step")]
+        before_tick = [d for d in stepped if getattr(d, "post_step_before_tick", False)]
+        post = [d for d in stepped if d not in before_tick]
         late = self._late_probes
         recorder = self.recorder
         if recorder is not None:
             recorder.open(model, names[1:])
-        status, message, steps = "ok", "", 0
+        status, message, steps, signum = "ok", "", 0, None
         self._warnings = data.warning.number  # a live view into MjData
         warnings0 = int(self._warnings[_BAD_STATE_IDX].sum())
         previous = mujoco.get_mjcb_control()
@@ -385,8 +387,8 @@ class Runner:
         except (KeyboardInterrupt, Interrupted) as stop:
             import signal as _signal
 
-            which = _signal.Signals(stop.signum).name if isinstance(stop, Interrupted) else "SIGINT"
-            status, message = "interrupted", f"interrupted by {which} at t={data.time:.4f} s"
+            signum = int(stop.signum) if isinstance(stop, Interrupted) else int(_signal.SIGINT)
+            status, message = "interrupted", f"interrupted by {_signal.Signals(signum).name} at t={data.time:.4f} s"
         finally:
             mujoco.set_mjcb_control(previous)
             if recorder is not None:
@@ -396,7 +398,7 @@ class Runner:
         trace = Trace(names[1:], rows[:, 0].copy(), rows[:, 1:].copy())
         saturation = {name: float(self.drives.saturated_steps[i]) / max(steps, 1)
                       for i, name in enumerate(self.command_names)}
-        return RunResult(status, message, float(data.time), wall, steps, trace, saturation, cpu)
+        return RunResult(status, message, float(data.time), wall, steps, trace, saturation, cpu, signum)
 
     def _check(self, data: mujoco.MjData, warnings0: int) -> SimulationFailed | None:
         # MuJoCo's own checks catch NaN/Inf/huge qpos, qvel, qacc and ctrl and count a warning.

@@ -218,8 +218,8 @@ def test_post_step_before_tick_runs_only_after_the_step_that_a_tick_follows():
 
 @pytest.mark.parametrize("order", [[0, 1, 2, 3, 4], [4, 0, 3, 1, 2], [3, 1], [1, 2, 3, 4]])
 def test_unlimited_drives_copy_each_command_to_its_actuator(order):
-    """DriveLimits.apply_unlimited takes a slice, a fancy index or a loop depending on how commands and
-    ctrl entries line up; each command lands on its own actuator and nothing else changes."""
+    """DriveLimits.apply_unlimited takes a slice or a fancy index depending on how commands and ctrl
+    entries line up; each command lands on its own actuator and nothing else changes."""
     from leg_testbench.actuators import DriveLimits
 
     joints = "".join(f'<body><joint name="j{i}" axis="0 1 0"/><geom size=".1" mass="1"/></body>' for i in range(5))

@@ -261,7 +261,6 @@ class SoftJointLimits:
 
     def __init__(self):
         self._dofs = self._qpos = None
-        self._views = None  # (data, the arrays control() hands the kernel)
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in JOINTS]
@@ -270,7 +269,8 @@ class SoftJointLimits:
         self._lo = np.array([self.limits[j[2:]][0] or -np.inf for j in JOINTS])
         self._hi = np.array([self.limits[j[2:]][1] or np.inf for j in JOINTS])
         model.dof_damping[self._dofs] = 0.0
-        self._views = None
+        # views into this MjData and model, valid while they live (each access builds a new one)
+        self._views = (data.qpos, data.qvel, data.qfrc_applied, model.dof_damping)
 
     def torque_gh(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
         c, w = self.c, self.w_max
@@ -283,10 +283,7 @@ class SoftJointLimits:
         qfrc_applied, the damping part (c|e|/ω_max ≈ 985 N m s/rad per rad of excess, far too stiff for
         an explicit force on a 0.005 kg m² foot at 0.5 ms) to ``dof_damping``, which MuJoCo's
         implicitfast integrator treats implicitly. Same torque as :meth:`torque_gh`."""
-        views = self._views
-        if views is None or views[0] is not data:  # MjData/MjModel build a new view at every access
-            views = self._views = (data, data.qpos, data.qvel, data.qfrc_applied, model.dof_damping)
-        _soft_limits(self._qpos, self._dofs, self._lo, self._hi, self.c, self.w_max, *views[1:])
+        _soft_limits(self._qpos, self._dofs, self._lo, self._hi, self.c, self.w_max, *self._views)
 
 
 class GHGroundContact:
@@ -323,7 +320,6 @@ class GHGroundContact:
         self.dfdv = np.zeros((4, 2))  # dF_x/dẋ, dF_z/dż
         self.xd_prev = np.zeros(4)  # sliding speed at the previous step (0: not sliding)
         self._v = np.zeros(6)
-        self._views = None  # (data, the arrays control() hands the kernel)
 
     @staticmethod
     def owned_actuators(model: mujoco.MjModel) -> tuple[int, ...]:
@@ -345,7 +341,8 @@ class GHGroundContact:
         self.vel[:] = 0.0
         self.dfdv[:] = 0.0
         self.xd_prev[:] = 0.0
-        self._views = None
+        # views into this MjData and model, valid while they live (each access builds a new one)
+        self._views = (data.site_xpos, data.cvel, data.subtree_com, data.ctrl, model.actuator_biasprm)
 
     def _ground_motion(self, data: mujoco.MjData) -> tuple[float, float]:
         """(x, ẋ) of the ground surface in the world: (0, 0) on the floor; the belt's travel and
@@ -412,10 +409,7 @@ class GHGroundContact:
         k_y|Δz|/v_y,max ≈ 26 kN s/m at 1 cm) contact damping implicitly."""
         if self.treadmill is not None:
             self._prm[PRM_XG], self._prm[PRM_VG] = self._ground_motion(data)
-        views = self._views
-        if views is None or views[0] is not data:  # MjData/MjModel build a new view at every access
-            views = self._views = (data, data.site_xpos, data.cvel, data.subtree_com, data.ctrl, model.actuator_biasprm)
-        _, site_xpos, cvel, subtree_com, ctrl, biasprm = views
+        site_xpos, cvel, subtree_com, ctrl, biasprm = self._views
         _gh_contact_control(site_xpos, cvel, subtree_com, self._idx, self._prm, self.contact, self.stick,
                             self.anchor, self.force, self.vel, self.dfdv, self.xd_prev, self._act, ctrl, biasprm)
 

@@ -113,10 +113,7 @@ def _stop_if_interrupted(result) -> None:
     evaluation in this process (``--workers 1``) raises it again, so the campaign ends resumable
     and the candidate is not scored as the worst."""
     if result.status == "interrupted":
-        import signal
-
-        name = result.message.split()[2] if result.message.startswith("interrupted by ") else "SIGINT"
-        raise Interrupted(int(getattr(signal.Signals, name, signal.SIGINT)))
+        raise Interrupted(result.signum)
 
 
 def _needs_baseline(metric: str) -> bool:
