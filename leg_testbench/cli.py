@@ -20,12 +20,12 @@ from .errors import BadInput
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
-def _parse_sets(items: list[str]) -> dict[str, str]:
+def _parse_sets(items: list[str], flag: str = "--set") -> dict[str, str]:
     overrides: dict[str, str] = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
-            raise BadInput(f"--set expects KEY=VALUE, got {item!r}")
+            raise BadInput(f"{flag} expects KEY=VALUE, got {item!r}")
         overrides[key.strip()] = value.strip()
     return overrides
 
@@ -239,7 +239,8 @@ def cmd_optimize(args: argparse.Namespace) -> int:
         experiment = get_experiment(args.experiment)
         config = campaign_config(experiment, optimizer=args.optimizer, population=args.population,
                                  generations=args.generations, seed=args.seed, fixed=_parse_sets(args.set),
-                                 duration=args.duration, timeout=args.timeout, repeats=args.repeats)
+                                 duration=args.duration, timeout=args.timeout, repeats=args.repeats,
+                                 options=_parse_sets(args.option, flag="--option"))
         out_dir = Path(args.out) if args.out else default_out_dir(f"optimize-{experiment.name}")
         campaign = Campaign.create(out_dir, config)
     from .errors import Interrupted
@@ -427,6 +428,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--timeout", type=float, help="wall-clock seconds per evaluation before it counts as failed")
     p.add_argument("--repeats", type=int, default=1, help="runs per candidate on seeds SEED, SEED+1, ...; its cost "
                    "is the worst of them (a walker chosen for one lucky noise draw falls on the next; default 1)")
+    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="optimiser setting, e.g. sigma0=0.05 (CMA-ES's initial step as a fraction of each range), "
+                        "neighbours=10 (PSO), elites=2, mutation=0.04 (BBO)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     p.set_defaults(func=cmd_optimize)
 

@@ -8,6 +8,7 @@ import pytest
 from leg_testbench.registry import get_experiment
 from leg_testbench.errors import BadInput
 from leg_testbench.optimize import FAILED_COST, ParameterSpace, make_optimizer
+from leg_testbench.optimize.base import optimizer_options
 from leg_testbench.optimize.bbo import migration_rates
 from leg_testbench.optimize.campaign import Campaign, CampaignConfig, campaign_config
 
@@ -278,3 +279,28 @@ def test_repeats_score_a_candidate_by_its_worst_seed(tmp_path, monkeypatch):
     assert Campaign.resume(tmp_path / "r").config.repeats == 2
     with pytest.raises(BadInput, match="repeats"):
         squat_config(repeats=0)
+
+
+@pytest.mark.parametrize("sigma0", [0.02, 0.25])
+def test_cmaes_sigma0_option_sets_the_first_generations_spread(sigma0):
+    """--option sigma0=s: CMA-ES's first samples lie around x0 with a standard deviation of s of each
+    bound's range (400 samples: the estimate is within 10 % at 3.5 standard errors)."""
+    options = optimizer_options("cmaes", {"sigma0": str(sigma0)})
+    assert options == {"sigma0": sigma0}
+    opt = make_optimizer("cmaes", SPACE, 400, seed=2, x0=np.zeros(5), **options)
+    unit = SPACE.to_unit(opt.ask()[1:])
+    assert np.std(unit - 0.5) == pytest.approx(sigma0, rel=0.1)
+
+
+def test_optimizer_options_are_checked_and_kept_for_resume(tmp_path):
+    with pytest.raises(BadInput, match="no such option; its options: sigma0"):
+        optimizer_options("cmaes", {"sigma": "0.1"})
+    with pytest.raises(BadInput, match="whole number"):
+        optimizer_options("pso", {"neighbours": "2.5"})
+    with pytest.raises(BadInput, match="a number is needed"):
+        optimizer_options("bbo", {"mutation": "high"})
+    with pytest.raises(BadInput, match=r"must be in \(0, 1\]"):
+        make_optimizer("cmaes", SPACE, 4, sigma0=2.0)
+    config = squat_config(generations=1, optimizer="cmaes", options={"sigma0": "0.05"})
+    Campaign.create(tmp_path / "c", config)
+    assert Campaign.resume(tmp_path / "c").config.options == {"sigma0": 0.05}

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import inspect
+import math
 from abc import ABC, abstractmethod
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -61,13 +64,40 @@ class Optimizer(ABC):
         return x
 
 
-def make_optimizer(name: str, space: ParameterSpace, population: int, seed: int = 0,
-                   x0: np.ndarray | None = None, **options) -> Optimizer:
+def _kinds() -> dict[str, type[Optimizer]]:
     from .bbo import BBO
     from .cmaes import CMAES
     from .pso import PSO
 
-    kinds = {"pso": PSO, "bbo": BBO, "cmaes": CMAES}
+    return {"pso": PSO, "bbo": BBO, "cmaes": CMAES}
+
+
+def optimizer_options(name: str, options: Mapping[str, Any]) -> dict[str, float | int]:
+    """``--option KEY=VALUE`` strings checked against the optimiser's own keyword arguments (``sigma0``
+    of CMA-ES, ``neighbours`` of PSO, ``elites`` of BBO, ...), as numbers of the declared type."""
+    kinds = _kinds()
+    if name not in kinds:
+        raise BadInput(f"unknown optimizer {name!r}; optimizers: {', '.join(kinds)}")
+    declared = {k: p for k, p in inspect.signature(kinds[name].__init__).parameters.items()
+                if k not in ("self", "space", "population", "seed", "x0")}
+    parsed: dict[str, float | int] = {}
+    for key, value in options.items():
+        if key not in declared:
+            raise BadInput(f"--option {key}: {name} has no such option; its options: {', '.join(declared)}")
+        whole = declared[key].default is None or isinstance(declared[key].default, int)
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise BadInput(f"--option {key}={value!r}: a number is needed") from None
+        if not math.isfinite(number) or (whole and number != int(number)):
+            raise BadInput(f"--option {key}={value!r}: a {'whole' if whole else 'finite'} number is needed")
+        parsed[key] = int(number) if whole else number
+    return parsed
+
+
+def make_optimizer(name: str, space: ParameterSpace, population: int, seed: int = 0,
+                   x0: np.ndarray | None = None, **options) -> Optimizer:
+    kinds = _kinds()
     if name not in kinds:
         raise BadInput(f"unknown optimizer {name!r}; optimizers: {', '.join(kinds)}")
     return kinds[name](space, population, seed=seed, x0=x0, **options)

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..errors import BadInput
 from .backends import EvaluationSpec, make_backend
-from .base import FAILED_COST, Optimizer, make_optimizer
+from .base import FAILED_COST, Optimizer, make_optimizer, optimizer_options
 from .space import ParameterSpace
 
 
@@ -105,7 +105,8 @@ def campaign_config(experiment, *, optimizer: str, population: int | None, gener
                           population=int(population or DEFAULT_POPULATION.get(optimizer, 20)),
                           generations=int(generations), bounds={k: tuple(v) for k, v in experiment.tunable.items()},
                           initial=initial, cost_metric=experiment.cost_metric, seed=seed, fixed=fixed,
-                          duration=duration, timeout=timeout, options=dict(options or {}), repeats=int(repeats))
+                          duration=duration, timeout=timeout, options=optimizer_options(optimizer, options or {}),
+                          repeats=int(repeats))
 
 
 def _key(params: Mapping[str, float], overrides: Mapping[str, Any] | None = None) -> str:

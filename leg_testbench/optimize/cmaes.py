@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import BadInput
 from .base import Optimizer
 from .space import ParameterSpace
 
@@ -26,6 +27,9 @@ class CMAES(Optimizer):
         import cma
 
         super().__init__(space, population, seed, x0)
+        if not 0.0 < sigma0 <= 1.0:
+            raise BadInput(f"sigma0 (CMA-ES's initial step, a fraction of each bound's range) must be in (0, 1], "
+                           f"got {sigma0}")
         start = space.to_unit(self.x0) if self.x0 is not None else np.full(space.dim, 0.5)
         options = {"bounds": [0.0, 1.0], "popsize": self.population, "seed": int(seed) + 1,  # cma: 0 = random
                    "verbose": -9, "verb_disp": 0, "verb_log": 0, "CMA_stds": None,
