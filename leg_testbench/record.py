@@ -617,18 +617,29 @@ class _McapWriter:
 # ---------------------------------------------------------------------------------------------
 @contextmanager
 def _signals_held():
-    """Hold SIGINT and SIGTERM (POSIX, main thread) while a batch is written; they arrive after it."""
+    """Hold SIGINT and SIGTERM while a batch is written; they arrive, to the run's own handlers, after
+    it. Python handlers, not a signal mask: the writers' threads (Rerun's, Foxglove's) do not block the
+    signals, so the kernel may hand a process-directed signal to one of them, and Python then raises in
+    the main thread mid-batch anyway."""
     import signal
     import threading
 
-    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    pending: list[int] = []
+    previous = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(signum)
+        if handler is not None:  # None: a handler installed outside Python, left as it is
+            previous[signum] = signal.signal(signum, lambda n, _frame: pending.append(n))
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        for signum in pending:
+            signal.raise_signal(signum)
 
 
 class Recorder:
@@ -714,8 +725,10 @@ class Recorder:
             from .errors import SimulationFailed
 
             raise SimulationFailed("write_failed", problem)
-        samples = buf.take(self._layout)
-        with _signals_held():  # a SIGINT/SIGTERM mid-batch would lose the batch: it waits until written
+        # A SIGINT/SIGTERM between emptying the buffer and the last write would lose the batch
+        # (the run's close() then finds nothing to flush): it waits until the batch is written.
+        with _signals_held():
+            samples = buf.take(self._layout)
             for w in self._writers:
                 w.write(samples)
 

@@ -325,3 +325,34 @@ def test_meshes_cylinders_ellipsoids_are_drawn_and_hidden_geoms_are_not(tmp_path
     assert [entity.spheres[0].size.x, entity.spheres[0].size.z] == pytest.approx([0.2, 0.6])
     # a free body (no hinge/slide joints) still moves in /tf; /joint_states is empty
     assert len(mcap_messages(rec.paths["mcap"])["/tf"]) == 1
+
+
+def test_a_signal_while_a_batch_is_taken_loses_no_sample(tmp_path, monkeypatch):
+    """SIGINT arriving just after the buffer is emptied for a flush waits until the batch is written:
+    the run then closes with every sample in both files (it used to lose the whole batch: a run
+    interrupted there ended its recording one batch, 1 s, before it stopped)."""
+    import os
+    import signal
+
+    from leg_testbench import record
+
+    take = record._Buffer.take
+    sent = []
+
+    def take_then_signal(self, layout):
+        samples = take(self, layout)
+        if not sent:
+            sent.append(True)
+            os.kill(os.getpid(), signal.SIGINT)  # Python raises KeyboardInterrupt at its next chance
+        return samples
+
+    monkeypatch.setattr(record._Buffer, "take", take_then_signal)
+    rec = Recorder(tmp_path, rate_hz=100, chunk=40)
+    with pytest.raises(KeyboardInterrupt):
+        simulate(rec)
+    rec.close()
+    assert sent and rec.n_samples == 40  # the interrupt came right after the first full batch
+    assert rrd_verify(rec.paths["rrd"]) == 0
+    msgs = mcap_messages(rec.paths["mcap"])
+    assert len(msgs.get("/tf", [])) == len(msgs.get("/joint_states", [])) == 40
+    assert msgs["/tf"][-1][1].log_time == 390_000_000
