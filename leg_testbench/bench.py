@@ -95,30 +95,25 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3,
     runner.run(duration, prepared.setup.initial_qpos)
     replay_steps = capture.n
 
-    def bare() -> float:
+    def replay(step_too: bool) -> float:
+        """CPU time per step of the captured inputs replayed with ``mj_step`` (or, without, the same
+        state and input writes alone, which are subtracted: they are the replay's, not the physics')."""
         data = mujoco.MjData(model)
         previous = mujoco.get_mjcb_control()
         mujoco.set_mjcb_control(None)
         ctrl, qfrc, xfrc = data.ctrl, data.qfrc_applied, data.xfrc_applied
         S, C, Q, X = capture.start, capture.ctrl, capture.qfrc, capture.xfrc
-        set_state = mujoco.mj_setState
+        set_state, step = mujoco.mj_setState, mujoco.mj_step
         try:
-            step = mujoco.mj_step
             t0 = _clock()
             for i in range(replay_steps):
                 set_state(model, data, S[i], _START)
                 ctrl[:] = C[i]
                 qfrc[:] = Q[i]
                 xfrc[:] = X[i]
-                step(model, data)
-            t1 = _clock()
-            for i in range(replay_steps):  # the same writes alone, to subtract
-                set_state(model, data, S[i], _START)
-                ctrl[:] = C[i]
-                qfrc[:] = Q[i]
-                xfrc[:] = X[i]
-            t2 = _clock()
-            return ((t1 - t0) - (t2 - t1)) / max(replay_steps, 1)
+                if step_too:
+                    step(model, data)
+            return (_clock() - t0) / max(replay_steps, 1)
         finally:
             mujoco.set_mjcb_control(previous)
 
@@ -133,7 +128,15 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3,
             return result.cpu_time / max(result.steps, 1)
 
     status: list[str] = []
-    bare_s, bare_spread = _best(bare, repeats)
+    # The best of each loop, then their difference: the best of the differences would pick the
+    # repeat whose writes-only loop happened to run slow, down to a negative physics time.
+    replay_s, bare_spread = _best(lambda: replay(True), repeats)
+    writes_s, _ = _best(lambda: replay(False), repeats)
+    bare_s = replay_s - writes_s
+    if not bare_s > 0:
+        raise RuntimeError(f"bench: the physics timed {bare_s * 1e6:.2f} µs a step ({replay_s * 1e6:.2f} µs "
+                           f"with the replay's writes, {writes_s * 1e6:.2f} µs without); the machine is too "
+                           f"busy to time {rig_name}")
     control_s, control_spread = _best(lambda: with_controller(False), repeats)
     record_s, record_spread = _best(lambda: with_controller(True), repeats)
 
