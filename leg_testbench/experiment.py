@@ -32,6 +32,23 @@ from .slots import SlotBank, slot_io
 ControllerFactory = Callable[[ControllerContext], Controller]
 
 
+def initial_perturbation_param(what: str, high: float = 0.1) -> Param:
+    """The ``initial_perturbation`` setting of a walking or chaotic experiment (DESIGN: a walking claim
+    must hold with the initial state perturbed by 1e-9)."""
+    return Param("initial_perturbation", 0.0, "m, rad", f"std of a perturbation of the initial positions ({what}), "
+                 "drawn from the run's seed; walking is chaotic: check a claim over seeds with e.g. 1e-9", 0.0, high)
+
+
+def perturbed(initial: Mapping[str, float], std: float, seed: int) -> dict[str, float]:
+    """``initial`` with every position moved by N(0, std²), drawn in key order from ``seed``."""
+    if not std > 0:
+        return dict(initial)
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    return {k: v + std * float(rng.standard_normal()) for k, v in initial.items()}
+
+
 @dataclass
 class Setup:
     """What an experiment hands the runner.

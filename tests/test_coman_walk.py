@@ -522,3 +522,22 @@ def test_3d_set_with_the_active_operator_records_its_lateral_forces():
     assert np.max(np.abs(fy)) <= pr.params["operator_force_limit"] + 1e-9
     assert m["operator_fy_rms_n"] > 5.0 and m["operator_fy_max_n"] <= pr.params["operator_force_limit"] + 1e-9
     assert m["arm_force_rms_l_n"]["y"] > 5.0 and m["arm_lateral_to_sagittal"] > 5.0
+
+
+@pytest.mark.parametrize("name", ["coman-walk", "gh2010-walker", "running-foot-shoe-test"])
+def test_initial_perturbation_moves_every_start_position_by_draws_of_its_size(name):
+    """--set initial_perturbation=s: each start position moves by an N(0, s²) draw of the run's seed
+    (the same seed, the same draws; 0 leaves the start as it is), the DESIGN's 1e-9 check from the
+    command line."""
+    from leg_testbench.experiment import prepare
+    from leg_testbench.registry import get_experiment
+
+    experiment = get_experiment(name)
+    start = lambda over, seed=0: dict(prepare(experiment, over, seed, 0.1).setup.initial_qpos)
+    plain = start({})
+    assert start({"initial_perturbation": 0.0}) == plain
+    moved = [start({"initial_perturbation": 1e-9}, seed) for seed in (0, 0, 1)]
+    assert moved[0] == moved[1] and moved[0] != moved[2]
+    offsets = np.array([[m[k] - plain[k] for k in plain] for m in moved])
+    assert set(moved[0]) == set(plain) and np.all(offsets != 0.0)
+    assert np.max(np.abs(offsets)) < 6e-9  # 6 standard deviations

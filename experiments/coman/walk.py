@@ -64,7 +64,8 @@ from leg_testbench.controllers.coman_walk import (ARM_JOINTS, GH_ORDER, ArmKinem
 from leg_testbench.controllers.reflex_geyer_herr import GHReflexParams
 from leg_testbench.control import ControllerContext, Slot
 from leg_testbench.errors import BadInput
-from leg_testbench.experiment import DurationNeed, Experiment, RunContext, Setup
+from leg_testbench.experiment import (DurationNeed, Experiment, RunContext, Setup, initial_perturbation_param,
+                                      perturbed)
 from leg_testbench.gait import detect_events
 from leg_testbench.models import MODELS_DIR
 from leg_testbench.rig import Param, Rig
@@ -555,6 +556,8 @@ class ComanWalk(Experiment):
         Param("bump_ramp_s", 0.0, "s", "with > 0 the bumps grow linearly from 0 to bump_height_m over this time "
               "within the run (the other reading of seed §III-D's 'their height linearly increases from 0 cm to "
               "2 cm'); 0: full height from the first step", 0.0, 1e4),
+        initial_perturbation_param("root and joints of the start pose; the torque noise already makes seeds "
+                                   "differ, this checks a claim against the start state itself"),
         Param("bump_final_m", 0.02, "m", "bump height a campaign reaches in its last generation (seed: 2 cm)",
               0.0, BUMP_HEIGHT),
         Param("operator", False, "", "mode=3d: operator holding the wrists (lateral springs) and eq. (5) arm "
@@ -672,7 +675,8 @@ class ComanWalk(Experiment):
         if op is not None:
             devices.append(op)
         return Setup(controllers={"legs": legs_controller, "arms": arms_controller},
-                     inputs=(PostureInput(INPUTS, q),), devices=tuple(devices), initial_qpos=pose,
+                     inputs=(PostureInput(INPUTS, q),), devices=tuple(devices),
+                     initial_qpos=perturbed(pose, p["initial_perturbation"], seed),
                      safety=FallCheck(rig), probes=(WalkProbe(rig, rope, op),),
                      state={"stance_threshold": threshold})
 

@@ -58,7 +58,8 @@ from leg_testbench.control import ControllerContext, Slot
 from leg_testbench.controllers.gh2010_walker import JOINTS as CONTROL_JOINTS
 from leg_testbench.controllers.gh2010_walker import STIM_NAMES, GH2010Control, reflex_sensors
 from leg_testbench.controllers.reflex_geyer_herr import MUSCLES, GHReflexParams
-from leg_testbench.experiment import DurationNeed, Experiment, RunContext, Setup
+from leg_testbench.experiment import (DurationNeed, Experiment, RunContext, Setup, initial_perturbation_param,
+                                      perturbed)
 from leg_testbench.gait import detect_events
 from leg_testbench.models import MODELS_DIR
 from leg_testbench.rig import Param, Rig
@@ -249,9 +250,7 @@ class GH2010Walker(Experiment):
         Param("stance_threshold_n", 10.0, "N", "vertical GRF above which a leg is in stance (stance_signal=grf, "
               "or contact=mujoco)", 0.0, 1000.0),
         Param("initial_speed", 1.3, "m/s", "forward speed of all segments at t = 0 (reference §4.5)", 0.0, 5.0),
-        Param("initial_perturbation", 0.0, "m, rad", "std of a perturbation of the initial positions (root and "
-              "joints), drawn from the run's seed (the rig has no noise, so this is what makes seeds differ; "
-              "walking is chaotic: check a claim over seeds with e.g. 1e-9)", 0.0, 0.1),
+        initial_perturbation_param("root and joints; the rig has no noise, so this is what makes seeds differ"),
     )
 
     tunable = TUNABLE_GAINS
@@ -274,9 +273,7 @@ class GH2010Walker(Experiment):
         free = rig.params["mount"] == "free"
         fall = fall_check(rig, p["fall_stops"]) if free else None
         pose = initial_pose(rig)
-        if p["initial_perturbation"] > 0:
-            rng = np.random.default_rng(seed)
-            pose = {k: v + p["initial_perturbation"] * float(rng.standard_normal()) for k, v in pose.items()}
+        pose = perturbed(pose, p["initial_perturbation"], seed)
         return Setup(controllers={"reflex": reflex_control}, initial_qpos=pose,
                      devices=(InitialVelocity(p["initial_speed"] - belt_speed(rig)),) if free else (),
                      safety=fall, state={"fall": fall})  # metrics() of this run reads its fall time

@@ -58,7 +58,8 @@ import mujoco
 import numpy as np
 
 from leg_testbench.controllers.running_foot import PARAMS as CONTROL_PARAMS, RunningFootController
-from leg_testbench.experiment import DurationNeed, Experiment, RunContext, Setup
+from leg_testbench.experiment import (DurationNeed, Experiment, RunContext, Setup, initial_perturbation_param,
+                                      perturbed)
 from leg_testbench.pressure import SolePressure
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
@@ -153,9 +154,8 @@ class RunningFootShoeTest(Experiment):
               "pre-issue-17 swing (lands at 0.5 m/s, the reference's velocity steps: + b F'/k = 0.69 BW); 'path' "
               "that swing with the kinematic path's velocity (applies F; issue 17, model card)",
               choices=("body", "reference", "path")),
-        Param("initial_perturbation", 0.0, "m, rad", "std of a perturbation of the initial positions (the five "
-              "axes' start values), drawn from the run's seed: the rig has no noise, so this is what makes seeds "
-              "differ (check a ranking over seeds with e.g. 1e-9)", 0.0, 0.01),
+        initial_perturbation_param("the five axes' start values; the rig has no noise, so this is what makes "
+                                   "seeds differ", 0.01),
     )
 
     def duration_needs(self, p: Mapping[str, Any]) -> tuple[DurationNeed, ...]:
@@ -173,9 +173,7 @@ class RunningFootShoeTest(Experiment):
         q0 = gait.q[k0]
         initial = {"shank_pitch": float(q0[2]), "shank_x": float(q0[3]), "shank_z": float(q0[4]),
                    "ankle": float(q0[0]), "mtpj": float(q0[1])}
-        if p["initial_perturbation"] > 0:
-            rng = np.random.default_rng(seed)
-            initial = {k: v + p["initial_perturbation"] * float(rng.standard_normal()) for k, v in initial.items()}
+        initial = perturbed(initial, p["initial_perturbation"], seed)
         return Setup(controllers={FOOT_SLOT.name: RunningFootController.from_context}, inputs=(GaitReference(gait),),
                      initial_qpos=initial, probes=(sole, SoleLoad(sole), LoadForceReference(gait)))
 
