@@ -1,8 +1,8 @@
 """GH2010 walker rig and experiment: the reference §4.2 ground model (its numba kernel against the
 plain form, the contact switch that gives stance), §4.4 soft limits, the §4.5 start, the staged cost,
-the default walking over seeds, the gain routes, the muscle experiments' hanging mount
-(Experiment.rig_defaults), the controller slots (``reflex``; the kinematic protocols' ``servo`` and
-muscle probe) and per-run state."""
+the default walking over seeds and its convergence in the physics step and the reflex period, the
+gain routes, the muscle experiments' hanging mount (Experiment.rig_defaults), the controller slots
+(``reflex``; the kinematic protocols' ``servo`` and muscle probe) and per-run state."""
 
 import math
 
@@ -274,16 +274,54 @@ def test_point_forces_kernel_equals_the_reference(ground):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_the_default_walks_10_s_over_seeds(seed):
-    """The default gh2010-walker (Geyer's nominal gains, reference §4.2 contact switch, 0.25 ms step)
-    walks 10 s without falling from starts perturbed by 1e-9 (walking is chaotic: one trajectory's
-    outcome is not a claim); it settles at about 1.08 m/s (see the model card)."""
+    """The default gh2010-walker (Geyer's nominal gains, reference §4.2 contact switch, 0.05 ms physics
+    step and reflex period) walks 10 s without falling from starts perturbed by 1e-9 (walking is
+    chaotic: one trajectory's outcome is not a claim), at the ≈ 1.3 m/s of Geyer & Herr (2010) and
+    its §4.5 start (it settles at 1.35 m/s, stride 1.07 s; see the model card). Under the former
+    1 ms reflex period and 0.25 ms step it walked at 1.08 m/s, stride 1.38 s."""
     import leg_testbench as lt
 
     run = lt.run("gh2010-walker", duration=10.0, seed=seed, overrides={"initial_perturbation": 1e-9})
     mt = run.metrics
     assert run.status == "ok" and mt["fell"] is False
     assert mt["walk_time_s"] == pytest.approx(10.0, abs=2e-3)
-    assert 0.95 < mt["mean_speed_m_s"] < 1.25
+    assert 1.25 < mt["mean_speed_m_s"] < 1.45
+    assert 1.0 < mt["stride_time_s"] < 1.15
+
+
+def _walk_10_s(**overrides):
+    import leg_testbench as lt
+
+    run = lt.run("gh2010-walker", duration=10.0, seed=0, overrides={"initial_perturbation": 1e-9, **overrides})
+    assert run.status == "ok" and run.metrics["fell"] is False
+    return run.metrics["mean_speed_m_s"], run.metrics["stride_time_s"]
+
+
+def test_the_default_gait_is_converged_in_the_step_and_the_reflex_period():
+    """[MDL] integrates the muscles with the body (ode15s); the port holds the muscles' joint angles and
+    torques over the reflex period. The default (0.05 ms both) walks as at half the step and period
+    (speed within 0.01 m/s, stride within 0.01 s), where COMAN's 1 ms period with 4 muscle substeps
+    on the former 0.25 ms step walks more than 0.15 m/s slower (1.08 against 1.35 m/s, 30 s)."""
+    v, stride = _walk_10_s()
+    v_half, stride_half = _walk_10_s(timestep=2.5e-5, control_period=2.5e-5)
+    v_coarse, _ = _walk_10_s(timestep=2.5e-4, control_period=1e-3, substeps=4)
+    assert abs(v - v_half) < 0.01 and abs(stride - stride_half) < 0.01
+    assert v - v_coarse > 0.15
+
+
+def test_the_reflex_period_is_a_whole_number_of_physics_steps():
+    from leg_testbench.errors import BadInput
+    from leg_testbench.experiments.gh2010_walker.walker import reflex_period
+
+    assert reflex_period(5e-5, 5e-5) == 5e-5
+    assert reflex_period(1e-3, 2.5e-4) == pytest.approx(1e-3, rel=1e-12)
+    assert reflex_period(5e-5, 5e-4) == 5e-4  # below the step (the hanging mount's 0.5 ms): the step
+    with pytest.raises(BadInput, match="multiple"):
+        reflex_period(1.2e-4, 5e-5)
+    (slot,) = prepare(WALKER, {}, 0, 0.01).slots
+    assert slot.period == pytest.approx(5e-5)
+    (slot,) = prepare(WALKER, {"control_period": 1e-3, "timestep": 2.5e-4}, 0, 0.01).slots
+    assert slot.period == pytest.approx(1e-3)
 
 
 def test_touchdowns_ignore_contact_chatter():
@@ -359,7 +397,8 @@ def test_two_runs_in_one_process_keep_their_own_fall_time():
     b = short.runner().run(0.3, short.setup.initial_qpos)
     ma, mb = falls.metrics(a), short.metrics(b)
     assert ma["fell"] and 0.2 < ma["walk_time_s"] < 0.6
-    assert not mb["fell"] and mb["walk_time_s"] == pytest.approx(0.299, abs=1e-6)
+    # its own walk: the trace's last tick, one reflex period before the 0.3 s end
+    assert not mb["fell"] and mb["walk_time_s"] == pytest.approx(0.3 - short.controller.period, abs=1e-6)
 
 
 def test_effort_comes_from_the_stimulations_a_controller_reports():

@@ -14,8 +14,9 @@ a framepos sensor of its site): [MDL]'s stance signal is "ball or heel at or bel
 (§4.2), which the GRF cannot give (the GH normal force is zero while a point in the ground rises at
 ≥ v_y,max). The GH contact runs as one numba kernel per physics step (:func:`_gh_contact_control`;
 :meth:`GHGroundContact.point_forces_reference` is its plain form). ``timestep`` sets the free
-walker's physics step, 0.25 ms (the scene file's 0.5 ms stays for the hanging mount): at 0.5 ms the
-contact's lift-off chatters (see models/gh2010_walker/README.md).
+walker's physics step, 0.05 ms (the scene file's 0.5 ms stays for the hanging mount): at 0.5 ms the
+contact's lift-off chatters, and the gait's speed converges only below 0.1 ms, with the reflex
+slot's period (models/gh2010_walker/README.md, "Why the nominal set walked at 1.08 m/s").
 
 Leg load λ (§3.2, §4.3): the GH pressure sheet is not modelled; the experiment uses the port the
 reference allows, the leg's vertical GRF / (m_HAT g). (A MuJoCo ``force`` sensor at the hip would not
@@ -75,8 +76,9 @@ PARAMS = (
           0.05, 3.0),
     Param("contact", "gh", "", "'gh': reference §4.2 spring-damper/stick-slip ground model (device); "
           "'mujoco': MuJoCo soft contact on ball/heel spheres", choices=("gh", "mujoco")),
-    Param("timestep", 0.00025, "s", "physics step of the free walker (the hanging mount keeps the scene's 0.5 ms); "
-          "0.25 ms resolves the GH contact's lift-off, see models/gh2010_walker/README.md", 1e-5, 0.001),
+    Param("timestep", 0.00005, "s", "physics step of the free walker (the hanging mount keeps the scene's 0.5 ms); "
+          "0.05 ms: the gait (speed, stride) is converged in the step, see models/gh2010_walker/README.md",
+          1e-5, 0.001),
     Param("contact_timeconst", 0.005, "s", "MuJoCo solref time constant of the foot contacts (contact=mujoco; "
           "estimate)", 0.001, 0.1),
     Param("encoder_counts", 1_000_000, "1/rev", "joint and trunk-pitch encoder resolution (near-ideal; GH "

@@ -1,10 +1,14 @@
 """``gh2010-walker``: the Geyer & Herr (2010) reflex walker, driven only by the reflex controller.
 
 Controller slot ``reflex`` (the only one; ``GH2010Control`` of controllers/gh2010_walker.py): the
-14 virtual GH muscles (4 substeps per 1 ms control period, seed 001 §III-B) and the reflex layer
-(controllers/reflex_geyer_herr.py) run in the controller, as on COMAN; the walker's six joint motors
-receive the muscle torques. The slot reads the joint encoders, the knee velocities, trunk pitch and
-its rate, each leg's vertical GRF and the foot points' heights
+14 virtual GH muscles and the reflex layer (controllers/reflex_geyer_herr.py) run in the controller,
+as on COMAN; the walker's six joint motors receive the muscle torques. The slot's period is
+``control_period``, 0.05 ms, one muscle step per tick (``substeps``): the muscles see the joint
+angles and their torques are held only for that period. In [MDL] the muscles are part of the
+body's continuous dynamics; with COMAN's 1 ms period (4 substeps) the held angles and tendon forces
+slow the gait to 1.10 m/s (1.08 m/s on the former 0.25 ms step), where it converges at 1.35 m/s
+(models/gh2010_walker/README.md). The slot reads the joint encoders, the knee velocities, trunk
+pitch and its rate, each leg's vertical GRF and the foot points' heights
 (:func:`~leg_testbench.controllers.gh2010_walker.reflex_sensors`), and writes the six motors; the
 protocol gives it no inputs (the start state is the plant's).
 
@@ -58,6 +62,7 @@ from leg_testbench.control import ControllerContext, Slot
 from leg_testbench.controllers.gh2010_walker import JOINTS as CONTROL_JOINTS
 from leg_testbench.controllers.gh2010_walker import STIM_NAMES, GH2010Control, reflex_sensors
 from leg_testbench.controllers.reflex_geyer_herr import MUSCLES, GHReflexParams
+from leg_testbench.errors import BadInput
 from leg_testbench.experiment import (DurationNeed, Experiment, RunContext, Setup, initial_perturbation_param,
                                       perturbed)
 from leg_testbench.gait import detect_events
@@ -106,6 +111,18 @@ def reflex_control(ctx: ControllerContext) -> GH2010Control:
     return GH2010Control(reflex_params(p), ctx.period, p["substeps"], p["stance_threshold_n"],
                          ctx.constants["m_hat"] * ctx.constants["g"],
                          contact_switch=p["stance_signal"] == "contact")
+
+
+def reflex_period(control_period: float, step: float) -> float:
+    """The reflex slot's period [s]: ``control_period`` as a whole number of physics steps (the runner
+    ticks at most once a step, so a period below the step is the step, e.g. on the hanging mount's
+    0.5 ms); BadInput if it is above the step and not a multiple of it."""
+    n = round(control_period / step)
+    if n <= 1:
+        return step
+    if abs(n * step - control_period) > 1e-6 * step:
+        raise BadInput(f"control_period {control_period:g} s is not a multiple of the physics step {step:g} s")
+    return n * step
 
 
 REFLEX_SLOT = "Geyer–Herr reflexes on 14 virtual muscles: joint encoders, knee rates, trunk pitch, GRF -> joint torques"
@@ -243,7 +260,12 @@ class GH2010Walker(Experiment):
         *GAIN_PARAMS,
         Param("fall_stops", True, "", "a fall ends the run (status safety_stop); false: the fall time is "
               "recorded and the run goes on (for the optimiser, which scores failed runs flat)"),
-        Param("substeps", 4, "", "muscle integration substeps per 1 ms control period (seed 001: 4)", 1, 1000),
+        Param("control_period", 0.00005, "s", "period of the reflex slot: the neural layer's tick, and the step of "
+              "the virtual muscles and the hold of their torques ([MDL] integrates them with the body; at 1 ms, "
+              "COMAN's period, the gait is 20 % slower, see models/gh2010_walker/README.md); a multiple of the "
+              "physics step (a period below the step is the step)", 1e-5, 0.001),
+        Param("substeps", 1, "", "muscle integration substeps per control period (seed 001: 4 per 1 ms on COMAN)",
+              1, 1000),
         Param("stance_signal", "contact", "", "'contact': a leg is in stance while its heel or ball point is at or "
               "below the ground ([MDL]'s contact signal, reference §4.2; contact=gh); 'grf': while its vertical "
               "GRF exceeds stance_threshold_n (the only choice with contact=mujoco)", choices=("contact", "grf")),
@@ -260,14 +282,15 @@ class GH2010Walker(Experiment):
     main_metrics = ("walk_time_s", "mean_speed_m_s", "steps", "effort", "gh_cost")
 
     def duration_needs(self, p: Mapping[str, Any]) -> tuple[DurationNeed, ...]:
-        # the nominal stride is 1.38 s (models/gh2010_walker/README.md): two left touch-downs after 2 s
+        # the nominal stride is 1.06 s (models/gh2010_walker/README.md): two left touch-downs after 2 s
         return (DurationNeed(self.min_duration, ("stride_time_s",),
-                             "two left touch-downs after the first 2 s, a stride of about 1.4 s"),)
+                             "two left touch-downs after the first 2 s, a stride of about 1.1 s"),)
 
     def slot_table(self, rig: Rig, p: Mapping[str, Any]) -> tuple[Slot, ...]:
-        """The GRF sensors follow the contact model, the trunk-pitch encoder the mount."""
+        """The GRF sensors follow the contact model, the trunk-pitch encoder the mount; the period is
+        :func:`reflex_period`."""
         return (Slot("reflex", REFLEX_SLOT, reflex_sensors(rig_sensor_names(rig)), CONTROL_JOINTS,
-                     rig.definition.control_period),)
+                     reflex_period(p["control_period"], float(rig.model.opt.timestep))),)
 
     def setup(self, rig: Rig, p: Mapping[str, Any], seed: int) -> Setup:
         free = rig.params["mount"] == "free"
