@@ -395,7 +395,9 @@ class Runner:
                 recorder.close()  # its last batch and footer are part of the run's cost
             wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
         rows = self._rows[: self._n]
-        trace = Trace(names[1:], rows[:, 0].copy(), rows[:, 1:].copy())
+        # views of the one row buffer, not copies: a copy doubled a long run's peak memory (a GH walker
+        # tick every 0.05 ms is 20,000 rows a simulated second); the next run allocates its own buffer
+        trace = Trace(names[1:], rows[:, 0], rows[:, 1:])
         saturation = {name: float(self.drives.saturated_steps[i]) / max(steps, 1)
                       for i, name in enumerate(self.command_names)}
         return RunResult(status, message, float(data.time), wall, steps, trace, saturation, cpu, signum)
