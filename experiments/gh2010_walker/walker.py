@@ -341,7 +341,11 @@ class GH2010Walker(Experiment):
         tr = result.trace
         t = tr.t
         td = touchdowns(t, foot_grf(tr, "l"), p["stance_threshold_n"])
-        channels = leg_channels(tr, "l")
+        # drawn at 1 kHz at most: the 0.05 ms reflex period gives 20,000 samples a second, which the
+        # picture cannot show and which took matplotlib 10 s for a 30 s walk
+        every = max(1, int(round(1e-3 / float(np.median(np.diff(t))))) if len(t) > 1 else 1)
+        t = t[::every]
+        channels = [(label, s[::every]) for label, s in leg_channels(tr, "l")]
         stim = stimulations(tr) is not None
         plt, fig, axes = _figure(len(channels), 1, (6.0, 10.0 if stim else 6.0))
         grid = np.linspace(0, 100, 101)
