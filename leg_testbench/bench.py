@@ -68,6 +68,20 @@ class _Capture:
             mujoco.mj_getState(model, data, self.start[self.n], _START)
 
 
+def _interleaved_best(fns, repeats: int) -> list[tuple[float, float]]:
+    """(best, spread) of each of ``fns``, timed in turn within each repeat (after one warm-up call of
+    each): a machine whose speed drifts over minutes then slows every figure of a repeat alike, where
+    timing one figure's repeats after the other's would put the drift into their ratio (recording
+    once timed 1.4x faster than no recording that way)."""
+    for fn in fns:
+        fn()
+    times = [[] for _ in fns]
+    for _ in range(repeats):
+        for fn, own in zip(fns, times):
+            own.append(fn())
+    return [(min(own), (max(own) - min(own)) / min(own) if min(own) > 0 else 0.0) for own in times]
+
+
 def _best(fn, repeats: int) -> tuple[float, float]:
     """(best, spread) of ``repeats`` timings after one warm-up call; spread = (worst − best) / best."""
     fn()
@@ -130,15 +144,14 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3,
     status: list[str] = []
     # The best of each loop, then their difference: the best of the differences would pick the
     # repeat whose writes-only loop happened to run slow, down to a negative physics time.
-    replay_s, bare_spread = _best(lambda: replay(True), repeats)
-    writes_s, _ = _best(lambda: replay(False), repeats)
+    (replay_s, bare_spread), (writes_s, _), (control_s, control_spread), (record_s, record_spread) = \
+        _interleaved_best([lambda: replay(True), lambda: replay(False), lambda: with_controller(False),
+                           lambda: with_controller(True)], repeats)
     bare_s = replay_s - writes_s
     if not bare_s > 0:
         raise RuntimeError(f"bench: the physics timed {bare_s * 1e6:.2f} µs a step ({replay_s * 1e6:.2f} µs "
                            f"with the replay's writes, {writes_s * 1e6:.2f} µs without); the machine is too "
                            f"busy to time {rig_name}")
-    control_s, control_spread = _best(lambda: with_controller(False), repeats)
-    record_s, record_spread = _best(lambda: with_controller(True), repeats)
 
     # Where the time goes, per control tick, on a state mid-squat.
     runner = prepared.runner()
