@@ -70,6 +70,7 @@ class GH2010Control:
                                        load_weight=load_weight)
         self._cmd = {j: 0.0 for j in JOINTS}
         self._signals = {**{k: 0.0 for k in STIM_NAMES}, "stance_l": 0.0, "stance_r": 0.0, "ds_l": 0.0, "ds_r": 0.0}
+        self._signal_array = np.zeros(len(self._signals))
         self._started = False
         self._q = np.zeros(6)
         self._phi = np.zeros(6)
@@ -125,6 +126,14 @@ class GH2010Control:
         s.update(zip(STIM_NAMES, self.law.reflex.stim.tolist()))
         s["stance_l"], s["stance_r"], s["ds_l"], s["ds_r"] = self.law.reflex.signals[:4].tolist()
         return s
+
+    def signal_values(self) -> np.ndarray:
+        """:meth:`signals`' values in its key order, as one array (the runner's fast path: at a tick
+        every 0.05 ms the dict costs 5 µs a tick)."""
+        v = self._signal_array
+        v[:len(STIM_NAMES)] = self.law.reflex.stim
+        v[len(STIM_NAMES):] = self.law.reflex.signals[:4]
+        return v
 
 
 SERVO_JOINTS = ("l_hip", "l_knee", "l_ankle")

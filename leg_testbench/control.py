@@ -56,6 +56,10 @@ class Controller(Protocol):
 
     def signals(self) -> Mapping[str, float]: ...
 
+    # Optional: ``signal_values() -> np.ndarray``, the values of signals() in its key order as one
+    # array, for a controller that keeps them in one (the runner then copies the array at each tick
+    # instead of reading a dict; it checks the two agree after reset). Not part of the protocol.
+
 
 def values_at(keys: Sequence[str]):
     """A function mapping -> tuple of its values at ``keys``, in that order (operator.itemgetter, a

@@ -261,10 +261,13 @@ class Runner:
         row[0] = t
         row[1:self._off_cmd] = values
         row[self._off_cmd:self._off_sig] = hold
-        signals = self.controller.signals()
         try:
-            if self._signal_keys:
-                row[self._off_sig:self._off_true] = self._get_signals(signals)
+            if self._signal_values is not None:  # the controller's own array, in its signals' key order
+                row[self._off_sig:self._off_true] = self._signal_values()
+            elif self._signal_keys:
+                row[self._off_sig:self._off_true] = self._get_signals(self.controller.signals())
+            else:
+                self.controller.signals()
         except Exception as exc:  # noqa: BLE001 - signals() must keep the keys it had at reset
             raise ControllerFault(f"controller signals() at t={t:.4f} s: {type(exc).__name__}: {exc}") from exc
         if self._joint_qpos_range is not None:  # a slice copy costs a third of a gather
@@ -291,9 +294,11 @@ class Runner:
             if hasattr(source, "reset"):
                 source.reset(model, data)
         reset_fault = None  # raised inside the loop below, so that the recordings open and close
+        self._signal_values = None
         try:
             self.controller.reset(self.io)
             signal_keys = tuple(self.controller.signals().keys())
+            self._signal_values = _signal_values(self.controller, signal_keys)
         except Exception as exc:  # noqa: BLE001
             signal_keys = ()
             reset_fault = exc if isinstance(exc, SimulationFailed) else ControllerFault(
@@ -413,6 +418,21 @@ class Runner:
             if reason:
                 return SimulationFailed("safety_stop", f"safety stop at t={data.time:.4f} s: {reason}")
         return None
+
+
+def _signal_values(controller, keys: Sequence[str]):
+    """The controller's optional ``signal_values()`` (an array of its signals in the order of
+    ``signals()``'s keys, for a controller that keeps them in one: one array copy a tick instead of a
+    dict built and read back), or None. Checked once against ``signals()`` after reset."""
+    fast = getattr(controller, "signal_values", None)
+    if fast is None or not keys:
+        return None
+    values, expected = np.asarray(fast(), dtype=float), controller.signals()
+    if values.shape != (len(keys),) or not all(
+            v == expected[k] or (v != v and expected[k] != expected[k]) for k, v in zip(keys, values.tolist())):
+        raise ControllerFault(f"controller signal_values() gives {values.shape[0] if values.ndim else 'no'} values "
+                              f"that differ from signals() ({len(keys)} keys: {', '.join(keys[:4])}, ...)")
+    return fast
 
 
 def actuator_info(model: mujoco.MjModel, i: int, unit: str | None = None) -> SignalInfo:

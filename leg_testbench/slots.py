@@ -104,6 +104,14 @@ class SlotBank:
         self._tick += 1
         return command
 
+    @property
+    def signal_values(self):
+        """The single slot's ``signal_values`` (see the runner), else None: a bank of several slots
+        merges dicts."""
+        if self._single is None:
+            return None
+        return getattr(self._single.controller, "signal_values", None)
+
     def signals(self) -> Mapping[str, float]:
         if self._single is not None:
             return self._single.controller.signals()

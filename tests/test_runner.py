@@ -233,3 +233,33 @@ def test_unlimited_drives_copy_each_command_to_its_actuator(order):
     expected = np.full(5, -1.0)
     expected[order] = command
     assert data.ctrl.tolist() == expected.tolist()
+
+
+class WithSignalValues(Recording):
+    """Recording, with its signals also as one array (the runner's fast path); ``wrong`` breaks it."""
+
+    def __init__(self, wrong=False, **kw):
+        super().__init__(**kw)
+        self.wrong = wrong
+
+    def signals(self):
+        return {"calls": float(len(self.calls)), "half": 0.5 * len(self.calls)}
+
+    def signal_values(self):
+        return np.array([len(self.calls), 0.5 * len(self.calls) + (1.0 if self.wrong else 0.0)])
+
+
+def test_signal_values_fill_the_trace_as_signals_does():
+    """A controller's optional signal_values() (its signals() values as one array, in key order) is what
+    the trace holds at each tick, the same as from signals(); one that disagrees with signals() at reset
+    is a controller fault, not a wrong trace."""
+    fast = make_runner(WithSignalValues(torque=1.0)).run(0.1)
+    plain_controller = WithSignalValues(torque=1.0)
+    plain_controller.signal_values = None  # the dict path
+    plain = make_runner(plain_controller).run(0.1)
+    assert fast.status == plain.status == "ok"
+    np.testing.assert_array_equal(fast.trace.values, plain.trace.values)
+    np.testing.assert_array_equal(fast.trace["controller/calls"], np.arange(1, 26))
+    np.testing.assert_array_equal(fast.trace["controller/half"], 0.5 * np.arange(1, 26))
+    broken = make_runner(WithSignalValues(wrong=True)).run(0.1)
+    assert broken.status == "controller_error" and "signal_values() gives 2 values that differ" in broken.message
