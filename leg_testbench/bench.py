@@ -84,10 +84,7 @@ def _interleaved_best(fns, repeats: int) -> list[tuple[float, float]]:
 
 def _best(fn, repeats: int) -> tuple[float, float]:
     """(best, spread) of ``repeats`` timings after one warm-up call; spread = (worst − best) / best."""
-    fn()
-    times = [fn() for _ in range(repeats)]
-    best = min(times)
-    return best, (max(times) - best) / best if best > 0 else 0.0
+    return _interleaved_best([fn], repeats)[0]
 
 
 def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3,

@@ -427,9 +427,9 @@ def _signal_values(controller, keys: Sequence[str]):
     fast = getattr(controller, "signal_values", None)
     if fast is None or not keys:
         return None
-    values, expected = np.asarray(fast(), dtype=float), controller.signals()
-    if values.shape != (len(keys),) or not all(
-            v == expected[k] or (v != v and expected[k] != expected[k]) for k, v in zip(keys, values.tolist())):
+    values, signals = np.asarray(fast(), dtype=float), controller.signals()
+    expected = np.array([signals[k] for k in keys], dtype=float)
+    if values.shape != expected.shape or not np.array_equal(values, expected, equal_nan=True):
         raise ControllerFault(f"controller signal_values() gives {values.shape[0] if values.ndim else 'no'} values "
                               f"that differ from signals() ({len(keys)} keys: {', '.join(keys[:4])}, ...)")
     return fast

@@ -64,21 +64,21 @@ class Optimizer(ABC):
         return x
 
 
-def _kinds() -> dict[str, type[Optimizer]]:
+def _kind(name: str) -> type[Optimizer]:
     from .bbo import BBO
     from .cmaes import CMAES
     from .pso import PSO
 
-    return {"pso": PSO, "bbo": BBO, "cmaes": CMAES}
+    kinds = {"pso": PSO, "bbo": BBO, "cmaes": CMAES}
+    if name not in kinds:
+        raise BadInput(f"unknown optimizer {name!r}; optimizers: {', '.join(kinds)}")
+    return kinds[name]
 
 
 def optimizer_options(name: str, options: Mapping[str, Any]) -> dict[str, float | int]:
     """``--option KEY=VALUE`` strings checked against the optimiser's own keyword arguments (``sigma0``
     of CMA-ES, ``neighbours`` of PSO, ``elites`` of BBO, ...), as numbers of the declared type."""
-    kinds = _kinds()
-    if name not in kinds:
-        raise BadInput(f"unknown optimizer {name!r}; optimizers: {', '.join(kinds)}")
-    declared = {k: p for k, p in inspect.signature(kinds[name].__init__).parameters.items()
+    declared = {k: p for k, p in inspect.signature(_kind(name).__init__).parameters.items()
                 if k not in ("self", "space", "population", "seed", "x0")}
     parsed: dict[str, float | int] = {}
     for key, value in options.items():
@@ -97,7 +97,4 @@ def optimizer_options(name: str, options: Mapping[str, Any]) -> dict[str, float 
 
 def make_optimizer(name: str, space: ParameterSpace, population: int, seed: int = 0,
                    x0: np.ndarray | None = None, **options) -> Optimizer:
-    kinds = _kinds()
-    if name not in kinds:
-        raise BadInput(f"unknown optimizer {name!r}; optimizers: {', '.join(kinds)}")
-    return kinds[name](space, population, seed=seed, x0=x0, **options)
+    return _kind(name)(space, population, seed=seed, x0=x0, **options)
