@@ -23,9 +23,10 @@ import math
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from numba import njit
 
 from leg_testbench.control import RigIO, SignalFrame
-from leg_testbench.controllers.reflex_geyer_herr import MUSCLES, GeyerHerrController, GHReflexParams
+from leg_testbench.controllers.reflex_geyer_herr import MUSCLES, GeyerHerrController, GHReflexParams, sensor_tick
 
 # GH controller joint order; each motor is named as its joint.
 JOINTS = ("l_ankle", "l_knee", "l_hip", "r_ankle", "r_knee", "r_hip")
@@ -121,6 +122,22 @@ class GH2010Control:
         cmd.update(zip(JOINTS, out.tolist()))  # Python floats in one call, not one numpy read per joint
         return cmd
 
+    def compiled(self, frame: np.ndarray):
+        """The tick as a compiled-loop part (leg_testbench.compiled), once the muscles have started
+        (the first tick, in Python, resets them from the measured angles)."""
+        if not self._started:
+            return None
+        from leg_testbench.compiled import Call, CompiledController, take
+
+        law, r, m = self.law, self.law.reflex, self.law.muscles
+        calls = (Call(take, (frame, self._used.astype(np.int64), self._v)),
+                 Call(sensor_tick, (self._layout, GH_SIGN, GH_OFFSET, law.stance_threshold, law.load_weight, self._v,
+                                    self._phi, law.x, r.K, r.fmax, r.delays, r.buf, r.state, r.alpha, r.stim,
+                                    r.signals, m.P, m.C, m.G, m.lce, m.act, law.period / law.substeps, law.substeps,
+                                    m.force, m.lmtu, m.arms, m.torque, self._cmdv)),
+                 Call(_signal_values, (r.stim, r.signals, self._signal_array)))
+        return CompiledController(calls, JOINTS, self._cmdv, self._signal_array)
+
     def signals(self) -> Mapping[str, float]:
         s = self._signals
         s.update(zip(STIM_NAMES, self.law.reflex.stim.tolist()))
@@ -130,10 +147,18 @@ class GH2010Control:
     def signal_values(self) -> np.ndarray:
         """:meth:`signals`' values in its key order, as one array (the runner's fast path: at a tick
         every 0.05 ms the dict costs 5 µs a tick)."""
-        v = self._signal_array
-        v[:len(STIM_NAMES)] = self.law.reflex.stim
-        v[len(STIM_NAMES):] = self.law.reflex.signals[:4]
-        return v
+        _signal_values(self.law.reflex.stim, self.law.reflex.signals, self._signal_array)
+        return self._signal_array
+
+
+@njit(cache=True)
+def _signal_values(stim, reflex_signals, out):
+    """GH2010Control's signals in key order: the 14 stimulations, then stance and double support."""
+    n = stim.shape[0]
+    for k in range(n):
+        out[k] = stim[k]
+    for k in range(4):
+        out[n + k] = reflex_signals[k]
 
 
 SERVO_JOINTS = ("l_hip", "l_knee", "l_ankle")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numba
+from numba import njit
 import numpy as np
 
 # constants' layout: the dynamics model, then per joint (ankle, knee) gains and compensation settings
@@ -98,3 +99,15 @@ def tracking_tick(v, idx, c, out):
     out[ERROR], out[ERROR + 1] = r0 - q0, q1 - r1
     out[REFERENCE], out[REFERENCE + 1] = v[idx[4]], r1
 
+
+
+@njit(cache=True)
+def compiled_tick(v, idx, c, out, command, signals):
+    """:func:`tracking_tick`, then the command (ankle_torque, knee_torque) and the signals in the
+    controller's key order, natural convention (the compiled loop's controller and the Python path's)."""
+    tracking_tick(v, idx, c, out)
+    command[0], command[1] = -out[TAU], out[TAU + 1]  # seed -> natural convention
+    signals[0], signals[1] = out[REFERENCE], out[REFERENCE + 1]
+    signals[2], signals[3] = out[ERROR], out[ERROR + 1]
+    signals[4], signals[5] = -out[FC], out[FC + 1]
+    signals[6] = out[FC_ON]

@@ -82,6 +82,9 @@ class Int2BotTrackingController:
         self._constants = kernel.pack_constants(self.dynamics, self.law.kp, self.law.kv, self.compensation)
         self._index = np.zeros(len(READS), dtype=np.int64)
         self._out = np.zeros(kernel.N_OUT)
+        self._command_array = np.zeros(len(WRITES))
+        self._signal_keys = tuple(self._signals)
+        self._signal_array = np.zeros(len(self._signals))  # the signals in key order, as the kernel writes them
         self._use_kernel = True
 
     def reset(self, io: RigIO) -> None:
@@ -94,6 +97,7 @@ class Int2BotTrackingController:
         self._use_kernel = kernels.enabled()
         for key in self._signals:
             self._signals[key] = 0.0
+        self._signal_array[:] = 0.0
 
     def step(self, t: float, y: SignalFrame) -> Mapping[str, float]:
         if self._use_kernel:
@@ -127,18 +131,28 @@ class Int2BotTrackingController:
         return command
 
     def _step_kernel(self, v: np.ndarray) -> Mapping[str, float]:
-        out = self._out
-        kernel.tracking_tick(v, self._index, self._constants, out)
-        tau0, tau1, fc0, fc1, on, ankle_error, knee_error, ankle_ref, knee_ref = out.tolist()
-        command, s = self._command, self._signals
-        command["ankle_torque"] = -tau0  # seed -> natural convention
-        command["knee_torque"] = tau1
-        s["ankle_reference"], s["knee_reference"] = ankle_ref, knee_ref
-        s["ankle_error"], s["knee_error"] = ankle_error, knee_error
-        s["ankle_friction_comp"] = -fc0
-        s["knee_friction_comp"] = fc1
-        s["friction_comp_on"] = on
+        kernel.compiled_tick(v, self._index, self._constants, self._out, self._command_array, self._signal_array)
+        command = self._command
+        command["ankle_torque"], command["knee_torque"] = self._command_array.tolist()
         return command
 
+    def compiled(self, frame: np.ndarray):
+        """The tick as a compiled-loop part (leg_testbench.compiled), or None on the reference laws."""
+        if not self._use_kernel:
+            return None
+        from leg_testbench.compiled import Call, CompiledController
+
+        call = Call(kernel.compiled_tick, (frame, self._index, self._constants, self._out, self._command_array,
+                                           self._signal_array))
+        return CompiledController((call,), WRITES, self._command_array, self._signal_array)
+
+    def signal_values(self) -> np.ndarray:
+        """:meth:`signals`' values in key order (the runner's fast path)."""
+        if not self._use_kernel:
+            self._signal_array[:] = list(self._signals.values())
+        return self._signal_array
+
     def signals(self) -> Mapping[str, float]:
+        if self._use_kernel:  # the kernel writes the array
+            self._signals.update(zip(self._signal_keys, self._signal_array.tolist()))
         return self._signals

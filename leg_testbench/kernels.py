@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 _use_kernels = True
+_compiled_loop = True
 
 
 def enabled() -> bool:
@@ -29,3 +30,21 @@ def reference_implementations() -> Iterator[None]:
         yield
     finally:
         _use_kernels = previous
+
+
+def compiled_loop() -> bool:
+    """True when the runner may run its loop as one compiled kernel (leg_testbench.compiled): with
+    the kernels on, unless :func:`python_loop` is in force."""
+    return _use_kernels and _compiled_loop
+
+
+@contextmanager
+def python_loop() -> Iterator[None]:
+    """Within the block, runners step in Python (the compiled parts still run as kernels): what the
+    compiled loop is tested against."""
+    global _compiled_loop
+    previous, _compiled_loop = _compiled_loop, False
+    try:
+        yield
+    finally:
+        _compiled_loop = previous

@@ -697,6 +697,10 @@ class Recorder:
         """True when a sample is due at sim time `t` (decimation to rate_hz; True before the first)."""
         return t >= self._next - _SLACK * self._period
 
+    def due_time(self) -> float:
+        """The earliest sim time at which :meth:`due` is True (the compiled loop stops there)."""
+        return self._next - _SLACK * self._period
+
     def sample(self, t: float, data: mujoco.MjData, scalars: np.ndarray) -> None:
         """Copy one sample into the buffers; flush a full chunk to the writers."""
         if self._t0 is None:

@@ -182,8 +182,8 @@ class SensorSuite:
         ints[4 + 2 * n + nv:] = self._vel_src
         self._floats[1:1 + 4 * n] = np.concatenate([self._scale, q, self._gauss, self._unif])
         self._noise_row = np.zeros((2, n))  # this tick's standard normals and uniforms in [-1, 1)
-        self._noise_block = np.zeros((0, 2, n))
-        self._noise_next = 0
+        self._noise_block = np.zeros((0, 2, n))  # drawn ahead (one kind of noise), refilled in place
+        self._noise_cursor = np.zeros(2, dtype=np.int64)  # next row, rows drawn (shared with the compiled loop)
         self._use_kernel = kernels.enabled()
         self._views = None  # (data, its qpos, sensordata, actuator_force views), kept between ticks
 
@@ -223,15 +223,40 @@ class SensorSuite:
             self._noise_row[0] = self.rng.standard_normal(n)
             self._noise_row[1] = self.rng.uniform(-1.0, 1.0, n)
             return
-        if self._noise_next >= len(self._noise_block):
+        cursor = self._noise_cursor
+        if cursor[0] >= cursor[1]:
+            self._refill_noise()
+        self._noise_row = self._noise_block[cursor[0]]
+        cursor[0] += 1
+
+    def _refill_noise(self) -> None:
+        """The next block of noise rows, drawn into the same array (the compiled loop holds it)."""
+        n = self._now.size
+        if len(self._noise_block) != _NOISE_BLOCK:
             self._noise_block = np.zeros((_NOISE_BLOCK, 2, n))
-            if self._any_gauss:
-                self._noise_block[:, 0] = self.rng.standard_normal((_NOISE_BLOCK, n))
-            else:
-                self._noise_block[:, 1] = self.rng.uniform(-1.0, 1.0, (_NOISE_BLOCK, n))
-            self._noise_next = 0
-        self._noise_row = self._noise_block[self._noise_next]
-        self._noise_next += 1
+        if self._any_gauss:
+            self._noise_block[:, 0] = self.rng.standard_normal((_NOISE_BLOCK, n))
+        else:
+            self._noise_block[:, 1] = self.rng.uniform(-1.0, 1.0, (_NOISE_BLOCK, n))
+        self._noise_cursor[:] = (0, _NOISE_BLOCK)
+
+    def compiled(self, data: mujoco.MjData, out: np.ndarray):
+        """The read as a compiled-loop part (leg_testbench.compiled): (calls, noise cursor, refill),
+        or None where the loop cannot take it (delay lines; both kinds of noise, drawn per tick)."""
+        from .compiled import Call
+
+        if not self._use_kernel or self._any_delay or (self._any_gauss and self._any_unif) or not self._primed:
+            return None
+        self._ints[3] = 1
+        if self._any_gauss or self._any_unif:
+            if not len(self._noise_block):
+                self._refill_noise()
+            block, cursor, refill = self._noise_block, self._noise_cursor, self._refill_noise
+        else:  # no noise: one row of zeros, never used up
+            block, cursor, refill = np.zeros((1, 2, out.size)), np.array([0, 2 ** 62], dtype=np.int64), None
+        call = Call(_measure_compiled, (data.qpos, data.sensordata, data.actuator_force, self._ints, self._floats,
+                                        block, cursor, out))
+        return (call,), cursor, refill
 
     def _measure_reference(self, data: mujoco.MjData) -> None:
         """The read in numpy, channel groups at a time (what :func:`_measure_kernel` computes)."""
@@ -303,6 +328,14 @@ def _measure_kernel(qpos, sensordata, actuator_force, ints, floats, noise, now):
         u = floats[unif + c]
         if u > 0.0:
             now[c] += u * noise[1, c]
+
+
+@njit(cache=True)
+def _measure_compiled(qpos, sensordata, actuator_force, ints, floats, block, cursor, now):
+    """:func:`_measure_kernel` with this tick's row of the noise block (the compiled loop's sensors)."""
+    i = min(cursor[0], block.shape[0] - 1)
+    _measure_kernel(qpos, sensordata, actuator_force, ints, floats, block[i], now)
+    cursor[0] += 1
 
 
 def _require(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str, owner: str) -> int:

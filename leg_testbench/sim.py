@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from . import kernels
+from . import compiled, kernels
 from .actuators import DriveLimits
 from .control import Controller, RigIO, SignalFrame, SignalInfo, values_at
 from .errors import ControllerFault, Interrupted, SimulationFailed
@@ -277,7 +277,7 @@ class Runner:
         for probe, (start, stop) in self._probe_slices:
             probe.read(t, data, row[start:stop])
         self._tick_time = t
-        self._last = row
+        self._last, self._last_index = row, self._n
         if self._n + 1 < len(self._rows):
             self._n += 1
 
@@ -325,7 +325,7 @@ class Runner:
         self._rows = np.zeros((n_ticks, len(names)))
         self._n = 0
         self._next_tick = data.time
-        self._last = self._rows[0]
+        self._last, self._last_index = self._rows[0], 0
         steps_total = int(round(duration / model.opt.timestep))
         stepped = [d for d in self.devices if hasattr(d, "post_step")]
         before_tick = [d for d in stepped if getattr(d, "post_step_before_tick", False)]
@@ -340,6 +340,7 @@ class Runner:
         previous = mujoco.get_mjcb_control()
         wall0, cpu0 = time.perf_counter(), time.process_time()
         deadline = wall0 + wall_timeout if wall_timeout is not None else None
+        self._deadline, self._warnings0, self._wall_timeout = deadline, warnings0, wall_timeout
         # Divergence and safety are checked every ~5 ms of simulated time (at least every step).
         check_every = max(1, int(round(0.005 / model.opt.timestep)))
         progress_every = max(1, steps_total // 100)
@@ -353,7 +354,20 @@ class Runner:
             # split: mj_step1 would call an installed callback on this data; reference: ours
             mujoco.set_mjcb_control(None if split else self._callback)
             step1, step2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
-            for steps in range(1, steps_total + 1):
+            # the compiled loop (leg_testbench.compiled) takes over after the first tick, where a
+            # controller has done its start-up work in Python; None: every part's Python form
+            fast, try_fast = None, kernels.compiled_loop()
+            steps = 0
+            while steps < steps_total:
+                if try_fast and self._n >= 1:
+                    try_fast = False
+                    fast = compiled.build(self, model, data, post, before_tick)
+                if fast is not None:
+                    steps, fault = self._advance(fast, data, steps, steps_total, check_every, progress_every)
+                    if fault is not None:
+                        raise fault
+                    continue
+                steps += 1
                 if split:
                     step1(model, data)
                     # what the control callback does: devices, then the controller at its ticks
@@ -376,17 +390,7 @@ class Runner:
                     for probe, (start, stop) in late:
                         probe.read(self._tick_time, data, self._last[start:stop])
                     self._tick_time = None
-                if recorder is not None and recorder.due(data.time):
-                    recorder.sample(data.time, data, self._last[1:])
-                if steps % check_every == 0:
-                    reason = self._check(data, warnings0)
-                    if reason is not None:
-                        raise reason
-                    if deadline is not None and time.perf_counter() > deadline:
-                        raise SimulationFailed("timeout", f"wall-clock limit of {wall_timeout} s reached "
-                                                          f"at t={data.time:.4f} s")
-                if self.progress is not None and steps % progress_every == 0:
-                    self.progress(data.time)
+                self._after_step(data, steps, check_every, steps % progress_every == 0)
         except SimulationFailed as failure:
             status, message = failure.status, str(failure)
         except (KeyboardInterrupt, Interrupted) as stop:
@@ -406,6 +410,46 @@ class Runner:
         saturation = {name: float(self.drives.saturated_steps[i]) / max(steps, 1)
                       for i, name in enumerate(self.command_names)}
         return RunResult(status, message, float(data.time), wall, steps, trace, saturation, cpu, signum)
+
+    def _after_step(self, data: mujoco.MjData, steps: int, check_every: int, progress_due: bool) -> None:
+        """What follows a physics step: the recorder's sample, the checks, the progress bar."""
+        recorder = self.recorder
+        if recorder is not None and recorder.due(data.time):
+            recorder.sample(data.time, data, self._last[1:])
+        if steps % check_every == 0:
+            reason = self._check(data, self._warnings0)
+            if reason is not None:
+                raise reason
+            if self._deadline is not None and time.perf_counter() > self._deadline:
+                raise SimulationFailed("timeout", f"wall-clock limit of {self._wall_timeout} s reached "
+                                                  f"at t={data.time:.4f} s")
+        if progress_due and self.progress is not None:
+            self.progress(data.time)
+
+    def _advance(self, fast: compiled.CompiledRun, data: mujoco.MjData, steps: int, steps_total: int,
+                 check_every: int, progress_every: int) -> tuple[int, ControllerFault | None]:
+        """Run the compiled loop up to the next point where Python has work: (steps done, counting a
+        step a bad command ended, as the Python loop does; that fault).
+        A chunk ends at a check (every ``check_every`` steps), at a recorder sample, when the sensors'
+        noise block is used up, or at a bad command; what follows its last step is :meth:`_after_step`."""
+        n = min(steps_total - steps, check_every - steps % check_every)
+        stop_time = self.recorder.due_time() if self.recorder is not None else math.inf
+        fast.next_tick[0] = self._next_tick
+        fast.cursor[0], fast.cursor[1] = self._n, self._last_index
+        k, why = fast.advance(steps, n, stop_time, check_every)
+        self._next_tick = float(fast.next_tick[0])
+        self._n, self._last_index = int(fast.cursor[0]), int(fast.cursor[1])
+        self._last = self._rows[self._last_index]
+        if why == compiled.BAD_COMMAND:
+            hold = self.hold
+            i = int(np.flatnonzero(~np.isfinite(hold))[0])
+            return steps + k + 1, ControllerFault(
+                f"controller commanded {self.command_names[i]} = {hold[i]} at t={data.time:.4f} s")
+        if why == compiled.NEED_NOISE:
+            fast.refill()
+        if k:
+            self._after_step(data, steps + k, check_every, (steps + k) // progress_every > steps // progress_every)
+        return steps + k, None
 
     def _check(self, data: mujoco.MjData, warnings0: int) -> SimulationFailed | None:
         # MuJoCo's own checks catch NaN/Inf/huge qpos, qvel, qacc and ctrl and count a warning.

@@ -112,6 +112,20 @@ class SlotBank:
             return None
         return getattr(self._single.controller, "signal_values", None)
 
+    def compiled(self, frame: np.ndarray):
+        """The single slot's compiled form (leg_testbench.compiled) behind the gather of its frame, or
+        None (several slots; a controller without one)."""
+        if self._single is None:
+            return None
+        fn = getattr(self._single.controller, "compiled", None)
+        inner = fn(self._single.frame.values) if fn is not None else None
+        if inner is None:
+            return None
+        from .compiled import Call, CompiledController, take
+
+        gather = Call(take, (frame, self._single.index.astype(np.int64), self._single.frame.values))
+        return CompiledController((gather,) + tuple(inner.calls), inner.command_names, inner.command, inner.signals)
+
     def signals(self) -> Mapping[str, float]:
         if self._single is not None:
             return self._single.controller.signals()

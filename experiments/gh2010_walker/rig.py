@@ -274,6 +274,12 @@ class SoftJointLimits:
         # views into this MjData and model, valid while they live (each access builds a new one)
         self._views = (data.qpos, data.qvel, data.qfrc_applied, model.dof_damping)
 
+    def compiled_control(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """:meth:`control` as a compiled-loop part (leg_testbench.compiled)."""
+        from leg_testbench.compiled import Call
+
+        return (Call(_soft_limits, (self._qpos, self._dofs, self._lo, self._hi, self.c, self.w_max, *self._views)),)
+
     def torque_gh(self, phi: np.ndarray, dphi: np.ndarray) -> np.ndarray:
         c, w = self.c, self.w_max
         up = np.where((phi > self._hi) & (dphi > -w), -c * (phi - self._hi) * (1 + dphi / w), 0.0)
@@ -404,6 +410,18 @@ class GHGroundContact:
             self.dfdv[i, 0], self.dfdv[i, 1] = dx_, dz
             self.xd_prev[i] = xd if not self.stick[i] else 0.0
             self.force[i, 0], self.force[i, 1] = fx, fz
+
+    def compiled_control(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """:meth:`control` as a compiled-loop part, on the floor (on the treadmill the belt's motion is
+        read in Python: None)."""
+        if self.treadmill is not None:
+            return None
+        from leg_testbench.compiled import Call
+
+        site_xpos, cvel, subtree_com, ctrl, biasprm = self._views
+        return (Call(_gh_contact_control, (site_xpos, cvel, subtree_com, self._idx, self._prm, self.contact, self.stick,
+                                           self.anchor, self.force, self.vel, self.dfdv, self.xd_prev, self._act, ctrl,
+                                           biasprm)),)
 
     def control(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Force = ctrl + b ẋ (affine bias): b is the force's velocity derivative at the current state,

@@ -166,6 +166,9 @@ class InitialVelocity:
     def control(self, model, data) -> None:
         pass
 
+    def compiled_control(self, model, data) -> tuple:
+        return ()  # nothing to do after reset
+
 
 def initial_pose(rig: Rig) -> dict[str, float]:
     """Reference §4.5 joint angles; on the free mount the left (stance) foot flat on the ground.

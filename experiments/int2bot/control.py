@@ -14,6 +14,7 @@ import math
 from collections.abc import Callable, Mapping
 
 import numpy as np
+from numba import njit
 
 from leg_testbench.control import ControllerContext, SignalInfo, Slot
 from leg_testbench.controllers.int2bot_tracking import PARAMS as TRACKING_PARAMS
@@ -75,6 +76,17 @@ class ReferenceInput:
         out[4], out[5] = -qdd0, qdd1
 
 
+    def compiled(self, model, data, out: np.ndarray):
+        """As a compiled-loop part, where the reference offers a kernel of its values."""
+        fn = getattr(self.reference, "compiled", None)
+        return fn(out) if fn is not None else None
+
+
+@njit(cache=True)
+def _switch(t, switch_time, out):
+    out[0] = 1.0 if t >= switch_time else 0.0
+
+
 class FrictionSwitch:
     """``protocol/friction_compensation_on``: 1 from ``switch_time`` on (never when it is inf)."""
 
@@ -85,6 +97,11 @@ class FrictionSwitch:
 
     def read(self, t: float, data, out: np.ndarray) -> None:
         out[0] = 1.0 if t >= self.switch_time else 0.0
+
+    def compiled(self, model, data, out: np.ndarray):
+        from leg_testbench.compiled import Call
+
+        return (Call(_switch, (float(self.switch_time), out)),)
 
 
 def switch_time(p: Mapping) -> float:

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from leg_testbench.experiment import DurationNeed, Experiment, RunContext, Setup
 from leg_testbench.rig import Param, Rig
@@ -56,6 +57,23 @@ class SquatReference:
         (ha, hk), (sa, sk) = self._half, self._start
         ws, wwc = w * s, w * w * c
         return ha * (1.0 - c) + sa, hk * (1.0 - c) + sk, ha * ws, hk * ws, ha * wwc, hk * wwc
+
+    def compiled(self, out: np.ndarray):
+        """ReferenceInput's read of this reference as a compiled-loop part."""
+        from leg_testbench.compiled import Call
+
+        (ha, hk), (sa, sk) = self._half, self._start
+        return (Call(_squat_reference, (self.omega, ha, hk, sa, sk, out)),)
+
+
+@njit(cache=True)
+def _squat_reference(t, omega, half_ankle, half_knee, start_ankle, start_knee, out):
+    """ReferenceInput.read of a SquatReference (natural convention), the same operations as values()."""
+    c, s = math.cos(omega * t), math.sin(omega * t)
+    ws, wwc = omega * s, omega * omega * c
+    out[0], out[1] = math.pi - (half_ankle * (1.0 - c) + start_ankle), half_knee * (1.0 - c) + start_knee
+    out[2], out[3] = -(half_ankle * ws), half_knee * ws
+    out[4], out[5] = -(half_ankle * wwc), half_knee * wwc
 
 
 def tracking_errors(result: RunResult) -> dict[str, np.ndarray]:

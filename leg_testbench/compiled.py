@@ -1,0 +1,331 @@
+"""The runner's loop as one compiled kernel (issue 16): physics, devices, sensors, inputs, controller,
+drive limits and the trace row, with no Python between two checks.
+
+MuJoCo's ``mj_step1``/``mj_step2`` are called from numba through the library the Python bindings load
+(``libmujoco``), on the same ``mjModel``/``mjData`` as the bindings (their ``_address``): the same
+functions on the same memory, so the same trajectory as the Python loop, bit for bit (tested).
+
+Each part of a run offers its compiled form as :class:`Call` s: a numba kernel and its arguments
+(views into MjData and the part's own arrays, bound once per run). The runner asks every part; when
+all of them have one, it generates the loop for that combination of kernels (one small module per
+combination, kept with numba's cache so a process compiles it once per machine) and runs it in
+chunks that end where Python has work: a recorder sample, the divergence and safety check, a noise
+block to draw, a bad command. A user's own controller without a compiled form runs in the Python
+loop, unchanged (DESIGN.md "The loop").
+
+Call conventions (what the generated loop passes besides a Call's own ``args``):
+
+* device control and post-step, controller: ``fn(*args)``;
+* protocol input: ``fn(t, *args)`` with ``t`` the tick time;
+* probe: ``fn(t, row, *args)`` with ``row`` the tick's trace row (the probe writes its columns).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import glob
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import llvmlite.binding as llvm
+import mujoco
+import numpy as np
+from numba import njit, types
+
+_LIB = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*"))
+              + glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco*.dylib")))
+if _LIB:
+    llvm.load_library_permanently(_LIB[0])
+AVAILABLE = bool(_LIB)  # elsewhere (Windows wheels) the Python loop runs
+mj_step1 = types.ExternalFunction("mj_step1", types.void(types.uintp, types.uintp))
+mj_step2 = types.ExternalFunction("mj_step2", types.void(types.uintp, types.uintp))
+
+# why a chunk ended
+OK, NEED_NOISE, BAD_COMMAND = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class Call:
+    """One compiled piece of the loop: ``fn`` a module-level numba kernel, ``args`` what it is given."""
+
+    fn: object
+    args: tuple = ()
+
+    def __post_init__(self):
+        py = getattr(self.fn, "py_func", None)
+        if py is None or "<" in py.__qualname__:
+            raise TypeError(f"{self.fn!r} is not a module-level numba kernel")
+
+
+def time_view(data: mujoco.MjData) -> np.ndarray:
+    """A one-element float64 array over ``data.time`` (a double of mjData that the bindings give as a
+    Python float). mjData declares ``mjtNum time; mjtNum energy[2];``, and ``energy`` is a numpy view:
+    the double before it, checked with two marker values."""
+    address = data.energy.__array_interface__["data"][0] - 8
+    view = np.ctypeslib.as_array((ctypes.c_double * 1).from_address(address))
+    saved = data.time
+    try:
+        for marker in (1234.56789e-3, -9876.54321e-7):
+            data.time = marker
+            if view[0] != marker:
+                raise RuntimeError("mjData.time is not before mjData.energy in this MuJoCo")
+    finally:
+        data.time = saved
+    return view
+
+
+@njit(cache=True)
+def take(source, index, out):
+    """out[k] = source[index[k]] (a slot's frame from the runner's)."""
+    for k in range(index.shape[0]):
+        out[k] = source[index[k]]
+
+
+@njit(cache=True)
+def nothing():
+    """A part with no work at this point of the loop."""
+
+
+@njit(cache=True)
+def limit_drives(hold, ctrl, qvel, slot, actuator, dof, peak_torque, peak_power, saturated):
+    """DriveLimits.apply_limited: each speed-limited drive's command clipped to min(peak torque,
+    peak power / |speed|), counting the saturated steps; the same arithmetic."""
+    for k in range(slot.shape[0]):
+        s = slot[k]
+        speed = abs(qvel[dof[k]])
+        limit = peak_torque[k] if speed * peak_torque[k] <= peak_power[k] else peak_power[k] / speed
+        value = hold[s]
+        if value > limit:
+            value = limit
+            saturated[s] += 1
+        elif value < -limit:
+            value = -limit
+            saturated[s] += 1
+        ctrl[actuator[k]] = value
+
+
+def cache_dir() -> Path:
+    """Where the generated loops live (numba caches their machine code beside them)."""
+    root = os.environ.get("LEG_TESTBENCH_CACHE") or os.environ.get("NUMBA_CACHE_DIR")
+    if root:
+        return Path(root) / "leg_testbench_loops"
+    home = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return home / "leg_testbench" / "loops"
+
+
+_LOOPS: dict[str, object] = {}
+
+
+def loop_for(groups: dict[str, list[Call]]) -> object:
+    """The chunk kernel for these calls (generated once per combination of kernels and per process)."""
+    source = _source(groups)
+    key = hashlib.sha256(source.encode()).hexdigest()[:16]
+    if key not in _LOOPS:
+        _LOOPS[key] = _load(source, key)
+    return _LOOPS[key]
+
+
+_GROUP_ORDER = ("control", "sensors", "inputs", "controller", "probes", "post", "before_tick", "late")
+
+
+def _source(groups: dict[str, list[Call]]) -> str:
+    imports, names, params = [], {}, []
+    calls: dict[str, list[str]] = {}
+    for group in _GROUP_ORDER:
+        lines = []
+        for call in groups.get(group, ()):
+            py = call.fn.py_func
+            ref = (py.__module__, py.__qualname__)
+            if ref not in names:
+                names[ref] = f"f{len(names)}"
+                imports.append(f"from {ref[0]} import {ref[1]} as {names[ref]}")
+            arg = f"a{len(params)}"
+            params.append(arg)
+            lead = {"inputs": "t, ", "probes": "t, row, ", "late": "tick_t, last_row, "}.get(group, "")
+            lines.append(f"{names[ref]}({lead}*{arg})")
+        calls[group] = lines or ["pass"]
+
+    def block(group, indent):
+        return "\n".join(" " * indent + line for line in calls[group])
+
+    extra = "".join(f", {p}" for p in params)
+    return f'''"""Generated by leg_testbench.compiled: one runner loop; do not edit."""
+import math
+import numpy as np
+from numba import njit
+from leg_testbench.compiled import mj_step1, mj_step2, limit_drives
+{chr(10).join(imports)}
+
+
+@njit(cache=True)
+def chunk(mp, dp, n, stop_time, check_every, steps0, time, next_tick, period, frame, hold, cmd, perm,
+          signals, rows, cursor, offsets, joint_adr, qpos, free_slot, free_actuator, ctrl, qvel, limited,
+          drive_tables, noise{extra}):
+    slot, actuator, dof, peak_torque, peak_power, saturated = drive_tables
+    off_cmd, off_sig, off_true, off_probe = offsets[0], offsets[1], offsets[2], offsets[3]
+    for k in range(n):
+        ticking = time[0] >= next_tick[0] - 1e-9
+        if ticking and noise[0] >= noise[1]:
+            return k, 1
+        mj_step1(mp, dp)
+{block("control", 8)}
+        tick_t = -1.0
+        if ticking:
+            t = time[0]
+{block("sensors", 12)}
+{block("inputs", 12)}
+{block("controller", 12)}
+            finite = True
+            for i in range(hold.shape[0]):
+                x = cmd[perm[i]]
+                hold[i] = x
+                if not math.isfinite(x):
+                    finite = False
+            if not finite:
+                return k, 2
+            next_tick[0] += period
+            row = rows[cursor[0]]
+            row[0] = t
+            row[1:off_cmd] = frame
+            row[off_cmd:off_sig] = hold
+            row[off_sig:off_true] = signals
+            for j in range(joint_adr.shape[0]):
+                row[off_true + j] = qpos[joint_adr[j]]
+{block("probes", 12)}
+            cursor[1] = cursor[0]
+            if cursor[0] + 1 < rows.shape[0]:
+                cursor[0] += 1
+            for j in range(free_slot.shape[0]):
+                ctrl[free_actuator[j]] = hold[free_slot[j]]
+            tick_t = t
+        if limited:
+            limit_drives(hold, ctrl, qvel, slot, actuator, dof, peak_torque, peak_power, saturated)
+        mj_step2(mp, dp)
+{block("post", 8)}
+        if time[0] >= next_tick[0] - 1e-9:
+{block("before_tick", 12)}
+        if tick_t >= 0.0:
+            last_row = rows[cursor[1]]
+{block("late", 12)}
+        steps = steps0 + k + 1
+        if time[0] >= stop_time or steps % check_every == 0:
+            return k + 1, 0
+    return n, 0
+'''
+
+
+def _load(source: str, key: str):
+    name = f"leg_testbench_loop_{key}"
+    for folder in (cache_dir(), Path(tempfile.gettempdir()) / f"leg_testbench_loops_{os.getuid()}"):
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            path = folder / f"{name}.py"
+            if not path.exists() or path.read_text() != source:
+                tmp = folder / f".{name}.{os.getpid()}.tmp"
+                tmp.write_text(source)
+                os.replace(tmp, path)  # atomic: parallel test workers may write the same loop
+            break
+        except OSError:
+            continue
+    else:
+        raise RuntimeError("no writable folder for the compiled loop")
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module.chunk
+
+
+@dataclass(frozen=True)
+class CompiledController:
+    """A controller's compiled form: its ``calls`` (run in order at each tick) read the frame they
+    were bound to and write ``command`` (float64, in ``command_names`` order) and ``signals`` (its
+    ``signals()`` values in key order)."""
+
+    calls: tuple[Call, ...]
+    command_names: tuple[str, ...]
+    command: np.ndarray
+    signals: np.ndarray
+
+
+class CompiledRun:
+    """The bound chunk kernel of one run; :meth:`advance` runs up to ``n`` physics steps.
+
+    ``next_tick`` (1,) and ``cursor`` (2,: the next trace row, the last row written) are the runner's
+    tick time and row count, shared with the kernel; ``refill()`` draws the sensors' next noise block."""
+
+    def __init__(self, chunk, pointers: tuple, time: np.ndarray, period: float, tail: tuple, parts: tuple,
+                 refill):
+        self._chunk, self._pointers, self._time, self._period = chunk, pointers, time, period
+        self._tail, self._parts, self.refill = tail, parts, refill
+        self.next_tick, self.cursor = np.zeros(1), tail[6]
+
+    def advance(self, steps0: int, n: int, stop_time: float, check_every: int) -> tuple[int, int]:
+        """(steps done, why it stopped: OK, NEED_NOISE or BAD_COMMAND)."""
+        mp, dp = self._pointers
+        k, code = self._chunk(mp, dp, n, stop_time, check_every, steps0, self._time, self.next_tick,
+                              self._period, *self._tail, *self._parts)
+        return int(k), int(code)
+
+
+def _calls(part, method: str, *args) -> tuple[Call, ...] | None:
+    fn = getattr(part, method, None)
+    return None if fn is None else fn(*args)
+
+
+def build(runner, model: mujoco.MjModel, data: mujoco.MjData, post, before_tick) -> CompiledRun | None:
+    """The compiled loop for this runner's parts, or None when one of them has no compiled form."""
+    if not AVAILABLE:
+        return None
+    groups: dict[str, list[Call]] = {g: [] for g in _GROUP_ORDER}
+    for group, parts, method in (("control", runner.devices, "compiled_control"),
+                                 ("post", post, "compiled_post_step"),
+                                 ("before_tick", before_tick, "compiled_post_step")):
+        for part in parts:
+            calls = _calls(part, method, model, data)
+            if calls is None:
+                return None
+            groups[group] += calls
+    sensors = _calls(runner.sensors, "compiled", data, runner._sensor_values)
+    if sensors is None:
+        return None
+    sensor_calls, noise, refill = sensors
+    groups["sensors"] += sensor_calls
+    values = runner.frame.values
+    for source, where in runner._input_slices:
+        calls = _calls(source, "compiled", model, data, values[where])
+        if calls is None:
+            return None
+        groups["inputs"] += calls
+    for group, slots in (("probes", runner._probe_slices), ("late", runner._late_probes)):
+        for probe, (start, stop) in slots:
+            calls = _calls(probe, "compiled", model, data, start, stop)
+            if calls is None:
+                return None
+            groups[group] += calls
+    controller = _calls(runner.controller, "compiled", values)
+    if controller is None:
+        return None
+    if set(controller.command_names) != set(runner.command_names) or len(controller.signals) != len(
+            runner._signal_keys):
+        return None  # not the commands or signals the runner checked at reset: the Python loop's checks apply
+    groups["controller"] += controller.calls
+    perm = np.array([controller.command_names.index(n) for n in runner.command_names], dtype=np.int64)
+    drives = runner.drives
+    lim = drives.limited
+    tables = (np.array([x[0] for x in lim], dtype=np.int64), np.array([x[1] for x in lim], dtype=np.int64),
+              np.array([x[2] for x in lim], dtype=np.int64), np.array([x[3] for x in lim], dtype=float),
+              np.array([x[4] for x in lim], dtype=float), drives.saturated_steps)
+    offsets = np.array([runner._off_cmd, runner._off_sig, runner._off_true, runner._off_probe], dtype=np.int64)
+    tail = (values, runner.hold, controller.command, perm, controller.signals, runner._rows,
+            np.zeros(2, dtype=np.int64), offsets, runner._joint_qpos.astype(np.int64), data.qpos,
+            drives._free_slots.astype(np.int64), drives._free_ids.astype(np.int64), data.ctrl, data.qvel,
+            len(lim) > 0, tables, noise)
+    parts = tuple(call.args for g in _GROUP_ORDER for call in groups[g])
+    return CompiledRun(loop_for(groups), (np.uintp(model._address), np.uintp(data._address)), time_view(data),
+                       float(runner._period), tail, parts, refill)
