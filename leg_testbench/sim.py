@@ -68,6 +68,7 @@ class RunResult:
     drive_saturation: dict[str, float] = field(default_factory=dict)  # fraction of steps saturated
     cpu_time: float = 0.0  # CPU time of the process in the stepping loop alone [s] (bench figures)
     signum: int | None = None  # the signal that stopped the run (status "interrupted"), else None
+    loop: str = "python"  # "compiled" when the run went on in the compiled loop (leg_testbench.compiled)
 
     @property
     def realtime_factor(self) -> float:
@@ -293,6 +294,7 @@ class Runner:
         for source in self.inputs:
             if hasattr(source, "reset"):
                 source.reset(model, data)
+        self._fast_used = False
         reset_fault = None  # raised inside the loop below, so that the recordings open and close
         self._signal_values = None
         try:
@@ -357,11 +359,13 @@ class Runner:
             # the compiled loop (leg_testbench.compiled) takes over after the first tick, where a
             # controller has done its start-up work in Python; None: every part's Python form
             fast, try_fast = None, kernels.compiled_loop()
+            self._fast_used = False
             steps = 0
             while steps < steps_total:
                 if try_fast and self._n >= 1:
                     try_fast = False
                     fast = compiled.build(self, model, data, post, before_tick)
+                    self._fast_used = fast is not None
                 if fast is not None:
                     steps, fault = self._advance(fast, data, steps, steps_total, check_every, progress_every)
                     if fault is not None:
@@ -409,7 +413,8 @@ class Runner:
         trace = Trace(names[1:], rows[:, 0], rows[:, 1:])
         saturation = {name: float(self.drives.saturated_steps[i]) / max(steps, 1)
                       for i, name in enumerate(self.command_names)}
-        return RunResult(status, message, float(data.time), wall, steps, trace, saturation, cpu, signum)
+        return RunResult(status, message, float(data.time), wall, steps, trace, saturation, cpu, signum,
+                         "compiled" if self._fast_used else "python")
 
     def _after_step(self, data: mujoco.MjData, steps: int, check_every: int, progress_due: bool) -> None:
         """What follows a physics step: the recorder's sample, the checks, the progress bar."""

@@ -117,11 +117,12 @@ class SlotBank:
         None (several slots; a controller without one)."""
         if self._single is None:
             return None
-        fn = getattr(self._single.controller, "compiled", None)
-        inner = fn(self._single.frame.values) if fn is not None else None
+        from .compiled import Call, CompiledController, own_compiled_form, take
+
+        controller = self._single.controller
+        inner = controller.compiled(self._single.frame.values) if own_compiled_form(controller, "compiled") else None
         if inner is None:
             return None
-        from .compiled import Call, CompiledController, take
 
         gather = Call(take, (frame, self._single.index.astype(np.int64), self._single.frame.values))
         return CompiledController((gather,) + tuple(inner.calls), inner.command_names, inner.command, inner.signals)

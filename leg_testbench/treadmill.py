@@ -53,6 +53,7 @@ from collections.abc import Callable, Mapping, Sequence
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from .errors import BadInput
 
@@ -283,7 +284,7 @@ def add_treadmill(spec: mujoco.MjSpec, *, split: bool = False, x: float = 0.0, y
 
 class _Belt:
     __slots__ = ("name", "joint", "qadr", "dadr", "act", "body", "plate", "site", "geom",
-                 "force_adr", "torque_adr", "wrap", "lo", "hi", "offset", "count", "profile",
+                 "force_adr", "torque_adr", "wrap", "lo", "hi", "index", "profile",
                  "pitch_inertia")
 
 
@@ -371,8 +372,7 @@ class Treadmill:
             b.torque_adr = int(model.sensor_adr[ts])
             b.wrap = float(model.numeric(f"{name}_wrap").data[0])
             b.lo, b.hi = -0.5 * b.wrap, 0.5 * b.wrap
-            b.offset = 0.0
-            b.count = 0
+            b.index = len(self.belts)
             if isinstance(speed, Mapping):
                 b.profile = as_profile(speed.get(name, 0.0))
             else:
@@ -382,13 +382,21 @@ class Treadmill:
         # constant speeds are written once, below: ctrl keeps its value between steps
         self._drive = [(b.act, b.profile) for b in self.belts.values() if not isinstance(b.profile, Constant)]
         self._wraps = [b for b in self.belts.values()] if self.wrap_enabled else []
+        # the wrap state as arrays (one kernel call a step; the compiled loop shares them)
+        self._wrap_qadr = np.array([b.qadr for b in self._wraps], dtype=np.int64)
+        self._wrap_lo = np.array([b.lo for b in self._wraps])
+        self._wrap_hi = np.array([b.hi for b in self._wraps])
+        self._wrap_length = np.array([b.wrap for b in self._wraps])
+        self._offset = np.zeros(len(self.belts))  # unwrapped travel offset per belt [m]
+        self._count = np.zeros(len(self.belts), dtype=np.int64)  # wraps per belt
+        self._qpos = data.qpos  # a view, valid while data lives
         t = float(data.time)
         for b in self.belts.values():
             q = float(data.qpos[b.qadr])
             if self.wrap_enabled and not (b.lo <= q <= b.hi):
                 n = math.floor((q - b.lo) / b.wrap)
                 data.qpos[b.qadr] = q - n * b.wrap
-                b.offset = n * b.wrap
+                self._offset[b.index] = n * b.wrap
             v = float(b.profile(t))
             data.ctrl[b.act] = -v
             if self.start_at_speed:
@@ -401,17 +409,24 @@ class Treadmill:
             ctrl[act] = -profile(t)
 
     def post_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        qpos = data.qpos
-        for b in self._wraps:
-            q = qpos[b.qadr]
-            if q < b.lo:
-                qpos[b.qadr] = q + b.wrap
-                b.offset -= b.wrap
-                b.count += 1
-            elif q > b.hi:
-                qpos[b.qadr] = q - b.wrap
-                b.offset += b.wrap
-                b.count += 1
+        """Wrap each belt slide back into its range, counting the unwrapped travel in the offsets."""
+        if self._wrap_qadr.size:
+            _wrap_belts(self._qpos, self._wrap_qadr, self._wrap_lo, self._wrap_hi, self._wrap_length,
+                        self._offset, self._count)
+
+    def compiled_control(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """:meth:`control` as a compiled-loop part (leg_testbench.compiled): nothing with constant
+        speeds (ctrl keeps what reset wrote); None with a speed profile (profiles are Python)."""
+        return () if not self._drive else None
+
+    def compiled_post_step(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """:meth:`post_step` as a compiled-loop part."""
+        if not self._wrap_qadr.size:
+            return ()
+        from .compiled import Call
+
+        return (Call(_wrap_belts, (self._qpos, self._wrap_qadr, self._wrap_lo, self._wrap_hi, self._wrap_length,
+                                   self._offset, self._count)),)
 
     # -- readings --------------------------------------------------------------------------------
     def _belt(self, belt: str | int) -> _Belt:
@@ -433,11 +448,17 @@ class Treadmill:
     def belt_travel(self, data: mujoco.MjData, belt: str | int = 0) -> float:
         """Distance the belt surface has moved towards -x since reset, unwrapped [m]."""
         b = self._belt(belt)
-        return -(float(data.qpos[b.qadr]) + b.offset)
+        return -(float(data.qpos[b.qadr]) + float(self._offset[b.index]))
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """Per belt (in ``belts`` order), the travel the wraps took out of its slide [m]: the belt's
+        unwrapped travel is -(slide position + offset)."""
+        return self._offset
 
     def wraps(self, belt: str | int = 0) -> int:
         """How many times the belt was wrapped (either way) since reset."""
-        return self._belt(belt).count
+        return int(self._count[self._belt(belt).index])
 
     def plate_origin(self, data: mujoco.MjData, belt: str | int = 0) -> np.ndarray:
         """World position of the plate origin O (centre of the walking surface)."""
@@ -513,6 +534,21 @@ class Treadmill:
             # belt speed v = -qvel, dv/dt = -qacc; the rollers' dL_y/dt = -J dv/dt
             my += b.pitch_inertia * a
         return (fx, fy, fz), (mx, my, mz)
+
+
+@njit(cache=True)
+def _wrap_belts(qpos, qadr, lo, hi, length, offset, count):
+    """Treadmill.post_step: a belt slide past either end of its range moves back by one wrap length."""
+    for k in range(qadr.shape[0]):
+        q = qpos[qadr[k]]
+        if q < lo[k]:
+            qpos[qadr[k]] = q + length[k]
+            offset[k] -= length[k]
+            count[k] += 1
+        elif q > hi[k]:
+            qpos[qadr[k]] = q - length[k]
+            offset[k] += length[k]
+            count[k] += 1
 
 
 def _actuator_of(model: mujoco.MjModel, joint: int, name: str) -> int:

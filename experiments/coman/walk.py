@@ -403,7 +403,7 @@ class WalkProbe:
         belt_speed = -qvel[self._belt_dof]  # Treadmill.belt_speed, without its name lookup
         out[3] = belt_speed
         belt = self._belt
-        out[4] = -(float(self._qpos[belt.qadr]) + belt.offset)  # Treadmill.belt_travel, without its lookup
+        out[4] = -(float(self._qpos[belt.qadr]) + float(self.tm.offsets[belt.index]))  # Treadmill.belt_travel
         power = 0.0  # positive SEA motor power, summed in joint order as np.sum does for six terms
         for torque, dof in zip(self.sea.motor_torque.tolist(), self._rotor_dofs):
             p = torque * qvel[dof]
