@@ -21,6 +21,7 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
+from numba import njit
 
 from leg_testbench.control import ControllerContext, RigIO, SignalFrame
 from leg_testbench.errors import BadInput
@@ -104,3 +105,43 @@ class HipRobotController:
 
     def signals(self) -> Mapping[str, float]:
         return self._signals
+
+    def compiled(self, frame: np.ndarray):
+        """The tick as a compiled-loop part (leg_testbench.compiled): the same two laws in one kernel.
+        The commands and signals arrays are the kernel's (signals() then shows the last Python tick)."""
+        from leg_testbench.compiled import Call, CompiledController
+
+        laws = np.array([[law.gains.lam, law.gains.eta, law._inv_phi, law._j_over_k, law._b_over_j, law.u_max]
+                         for law in (self.vertical, self.rotary)])
+        self._command_array, self._signal_array = np.zeros(2), np.zeros(len(self._signals))
+        call = Call(_tick, (frame, self._idx.astype(np.int64), self._m_to_rad, laws, self._command_array,
+                            self._signal_array))
+        return CompiledController((call,), ACTUATORS, self._command_array, self._signal_array)
+
+
+@njit(cache=True)
+def _sliding_mode(y, yd, r, rd, rdd, law):
+    """SlidingMode.command (eq. 3.9, boundary layer or signum, saturated): (u, s, e)."""
+    lam, eta, inv_phi, j_over_k, b_over_j, u_max = law[0], law[1], law[2], law[3], law[4], law[5]
+    e = r - y
+    s = (rd - yd) + lam * e
+    if inv_phi == math.inf:
+        switch = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+    else:
+        x = s * inv_phi
+        switch = 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
+    u = j_over_k * (rdd + lam * rd + (b_over_j - lam) * yd + eta * switch)
+    return (u_max if u > u_max else (-u_max if u < -u_max else u)), s, e
+
+
+@njit(cache=True)
+def _tick(frame, idx, m_to_rad, laws, command, signals):
+    """HipRobotController.step: the vertical and rotary laws, commands and signals in key order."""
+    z, vz, th_y, th_yd = frame[idx[0]], frame[idx[1]], frame[idx[2]], frame[idx[3]]
+    v, vd, vdd, th, thd, thdd = frame[idx[4]], frame[idx[5]], frame[idx[6]], frame[idx[7]], frame[idx[8]], frame[idx[9]]
+    u1, s1, e1 = _sliding_mode(-m_to_rad * z, -m_to_rad * vz, v, vd, vdd, laws[0])
+    u2, s2, e2 = _sliding_mode(th_y, th_yd, th, thd, thdd, laws[1])
+    command[0], command[1] = -u1, u2
+    signals[0], signals[1] = -v / m_to_rad, th
+    signals[2], signals[3] = s1, s2
+    signals[4], signals[5] = e1, e2

@@ -35,7 +35,9 @@ from pathlib import Path
 import llvmlite.binding as llvm
 import mujoco
 import numpy as np
-from numba import njit, types
+from numba import carray, njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 _LIB = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*"))
               + glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco*.dylib")))
@@ -44,6 +46,9 @@ if _LIB:
 AVAILABLE = bool(_LIB)  # elsewhere (Windows wheels) the Python loop runs
 mj_step1 = types.ExternalFunction("mj_step1", types.void(types.uintp, types.uintp))
 mj_step2 = types.ExternalFunction("mj_step2", types.void(types.uintp, types.uintp))
+# mj_contactForce(m, d, contact id, result[6]): the result as the address of a float64 array
+mj_contactForce = types.ExternalFunction("mj_contactForce", types.void(types.uintp, types.uintp, types.intc,
+                                                                       types.uintp))
 
 # why a chunk ended
 OK, NEED_NOISE, BAD_COMMAND = 0, 1, 2
@@ -77,6 +82,117 @@ def time_view(data: mujoco.MjData) -> np.ndarray:
     finally:
         data.time = saved
     return view
+
+
+# -- mjData's arena arrays from numba --------------------------------------------------------------
+# The contacts and constraint rows live in mjData's arena, at addresses that can change from step to
+# step; mjData holds their sizes and pointers. Their places in the struct are found once on a scratch
+# model (two islands, so no pointer aliases another) and checked against the bindings on the run's own
+# data before any use (a mismatch: the Python loop runs).
+
+@intrinsic
+def _void_pointer(typingctx, address):
+    if not isinstance(address, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+    return types.voidptr(address), codegen
+
+
+@dataclass(frozen=True)
+class ArenaViews:
+    """Numpy views over mjData's fixed fields: ``sizes`` (int32: ncon, ne, nf, nl, nefc), ``pointers``
+    (uint64: contact, efc_type, efc_id) and ``efc_force`` (uint64); mjContact's stride and the offset
+    of its ``geom`` pair, in int32 words."""
+
+    sizes: np.ndarray
+    pointers: np.ndarray
+    efc_force: np.ndarray
+    contact_words: int
+    geom_word: int
+
+    def args(self) -> tuple:
+        return self.sizes, self.pointers, self.efc_force, self.contact_words, self.geom_word
+
+
+_ARENA: dict | None = None
+
+
+def _address(a: np.ndarray) -> int:
+    return int(a.__array_interface__["data"][0])
+
+
+def _arena_layout() -> dict | None:
+    global _ARENA
+    if _ARENA is None:
+        xml = ("<mujoco><worldbody><geom type='plane' size='1 1 .1'/>"
+               "<body pos='0 0 .1'><freejoint/><geom type='box' size='.1 .1 .1'/></body>"
+               "<body pos='.5 0 .1'><freejoint/><geom type='box' size='.1 .1 .1'/></body></worldbody></mujoco>")
+        model = mujoco.MjModel.from_xml_string(xml)
+        data = mujoco.MjData(model)
+        for _ in range(20):
+            mujoco.mj_step(model, data)
+        time_off = _address(data.energy) - 8 - data._address
+        ints = np.ctypeslib.as_array((ctypes.c_int32 * (time_off // 4)).from_address(data._address))
+        words = np.ctypeslib.as_array((ctypes.c_uint64 * 1500).from_address(data._address + time_off))
+
+        def places(address):
+            return [time_off + 8 * int(k) for k in np.flatnonzero(words == address)]
+
+        ncon = [4 * int(k) for k in np.flatnonzero(ints == data.ncon)]
+        nefc = {4 * int(k) for k in np.flatnonzero(ints == data.nefc)}
+        sizes = [c for c in ncon if c + 16 in nefc]
+        efc_type, efc_id, efc_force = places(_address(data.efc_type)), places(_address(data.efc_id)), places(
+            _address(data.efc_force))
+        contact = places(_address(data.contact.dist))
+        layout = None
+        if (data.ncon, data.nisland) == (8, 2) and len(sizes) == 1 and len(efc_type) == len(efc_id) == len(
+                efc_force) == 1 and efc_id[0] == efc_type[0] + 8 and efc_type[0] - 8 in contact:
+            c = data.contact
+            layout = {"sizes": sizes[0], "pointers": efc_type[0] - 8, "efc_force": efc_force[0],
+                      "contact_words": c.dist.strides[0] // 4, "geom_word": (_address(c.geom) - _address(c.dist)) // 4}
+        _ARENA = {"layout": layout}
+    return _ARENA["layout"]
+
+
+def arena_views(data: mujoco.MjData) -> ArenaViews | None:
+    """The views for this MjData, checked against the bindings now; None where the layout is unknown."""
+    layout = _arena_layout()
+    if layout is None:
+        return None
+    base = data._address
+    views = ArenaViews(
+        np.ctypeslib.as_array((ctypes.c_int32 * 5).from_address(base + layout["sizes"])),
+        np.ctypeslib.as_array((ctypes.c_uint64 * 3).from_address(base + layout["pointers"])),
+        np.ctypeslib.as_array((ctypes.c_uint64 * 1).from_address(base + layout["efc_force"])),
+        layout["contact_words"], layout["geom_word"])
+    ok = int(views.sizes[0]) == data.ncon and int(views.sizes[4]) == data.nefc
+    if data.nefc:
+        ok = ok and int(views.pointers[1]) == _address(data.efc_type) and int(views.pointers[2]) == _address(
+            data.efc_id) and int(views.efc_force[0]) == _address(data.efc_force)
+    if data.ncon:
+        ok = ok and int(views.pointers[0]) == _address(data.contact.dist)
+    return views if ok else None
+
+
+@njit(cache=True)
+def efc_rows(sizes, pointers, efc_force):
+    """(nefc, efc_type, efc_id, efc_force) of the current step, as arrays over mjData's arena."""
+    n = sizes[4]
+    m = max(n, 1)
+    kinds = carray(_void_pointer(pointers[1]), (m,), np.int32)
+    ids = carray(_void_pointer(pointers[2]), (m,), np.int32)
+    force = carray(_void_pointer(efc_force[0]), (m,), np.float64)
+    return n, kinds, ids, force
+
+
+@njit(cache=True)
+def contact_words(sizes, pointers, contact_words):
+    """(ncon, the contacts as int32 words): contact i's geom pair at i * contact_words + geom_word."""
+    n = sizes[0]
+    return n, carray(_void_pointer(pointers[0]), (max(n, 1) * contact_words,), np.int32)
 
 
 @njit(cache=True)

@@ -35,6 +35,7 @@ import numpy as np
 from numba import njit
 
 from . import kernels
+from .compiled import efc_rows
 from .errors import BadInput
 
 __all__ = ["HydraulicKneeDamper"]
@@ -70,10 +71,16 @@ class HydraulicKneeDamper:
         self.stance_release_load = float(stance_release_load)
         self._dof = self._act = self._jnt = -1
         self._load_adr = -1
-        self.dissipated = 0.0  # energy taken out since reset [J] (integrated in post_step)
-        self.stance = False  # valve state (stance control only)
-        self._swung = False  # in swing mode: the knee has flexed past swing_flexion since release
-        self.stop_moment = 0.0  # hyperextension moment on the extension stop, last step [N m]
+        # the state as one array (the compiled loop's kernels share it): valve in stance (stance control
+        # only), swung (in swing mode: the knee has flexed past swing_flexion since release), the
+        # hyperextension moment on the extension stop at the last step [N m], the energy taken out
+        # since reset [J] (integrated in post_step)
+        self._state = np.zeros(4)
+
+    stance = property(lambda self: bool(self._state[0]), lambda self, v: self._state.__setitem__(0, float(v)))
+    _swung = property(lambda self: bool(self._state[1]), lambda self, v: self._state.__setitem__(1, float(v)))
+    stop_moment = property(lambda self: float(self._state[2]), lambda self, v: self._state.__setitem__(2, v))
+    dissipated = property(lambda self: float(self._state[3]), lambda self, v: self._state.__setitem__(3, v))
 
     @property
     def stance_control(self) -> bool:
@@ -152,6 +159,60 @@ class HydraulicKneeDamper:
 
     def post_step(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         self.dissipated -= float(data.ctrl[self._act]) * float(data.qvel[self._dof]) * self._dt
+
+    def compiled_control(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """:meth:`control` as a compiled-loop part (leg_testbench.compiled), or None where mjData's
+        constraint rows cannot be read from numba."""
+        from .compiled import Call, arena_views
+
+        arena = arena_views(data)
+        if arena is None:
+            return None
+        settings = np.array([self.flexion_sign, self._stop, self.stance_flexion_damping, self.flexion_damping,
+                             self.extension_damping, self.stance_release_moment, self.stance_release_load,
+                             self.swing_flexion, self.stance_reset_angle, self.load_scale])
+        index = np.array([self._jnt, self._dof, self._qadr, self._act, self._load_adr, self.exponent,
+                          int(self.stance_control)], dtype=np.int64)
+        return (Call(_damper_control, (self._state, settings, index, data.qpos, data.qvel, data.sensordata, data.ctrl,
+                                       arena.sizes, arena.pointers, arena.efc_force)),)
+
+    def compiled_post_step(self, model: mujoco.MjModel, data: mujoco.MjData):
+        from .compiled import Call
+
+        return (Call(_damper_dissipation, (self._state, data.ctrl, data.qvel, self._act, self._dof, self._dt)),)
+
+
+@njit(cache=True)
+def _damper_control(state, settings, index, qpos, qvel, sensordata, ctrl, sizes, pointers, efc_force):
+    """HydraulicKneeDamper.control, the same arithmetic (settings and index: compiled_control)."""
+    sign, stop_angle, c_stance, c_flexion, c_extension = settings[0], settings[1], settings[2], settings[3], settings[4]
+    joint, dof, qadr, act, load_adr, exponent, stance_control = (index[0], index[1], index[2], index[3], index[4],
+                                                                 index[5], index[6])
+    if stance_control:
+        n, kinds, ids, force = efc_rows(sizes, pointers, efc_force)
+        stop = 0.0 if n == 0 else _joint_limit_force(kinds, ids, force, n, joint)
+        state[2] = stop
+        flexion = sign * (qpos[qadr] - stop_angle)
+        if state[0] != 0.0:
+            load = settings[9] * sensordata[load_adr] if load_adr >= 0 else math.inf
+            if stop >= settings[5] and load >= settings[6]:
+                state[0], state[1] = 0.0, 0.0
+        else:
+            swung = state[1] != 0.0 or flexion >= settings[7]
+            state[1] = 1.0 if swung else 0.0
+            if swung and flexion <= settings[8]:
+                state[0] = 1.0
+    qdot = qvel[dof]
+    if qdot * sign > 0.0:
+        c = c_stance if state[0] != 0.0 else c_flexion
+    else:
+        c = c_extension
+    ctrl[act] = -c * qdot * (abs(qdot) if exponent == 2 else 1.0)
+
+
+@njit(cache=True)
+def _damper_dissipation(state, ctrl, qvel, act, dof, dt):
+    state[3] -= ctrl[act] * qvel[dof] * dt
 
 
 _LIMIT_JOINT = int(mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT)

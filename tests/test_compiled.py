@@ -23,6 +23,9 @@ def _run(name, duration, overrides=None, recorder=None):
 @pytest.mark.parametrize("name, duration, overrides", [
     ("int2bot-squat", 1.5, {}),  # inputs, a limited and an unlimited drive, friction compensation switching on
     ("gh2010-walker", 0.6, {"initial_perturbation": 1e-9}),  # three devices, 14 muscles, a tick every step
+    # the treadmill, the knee damper's stance valve on the stop's constraint force, the sole contacts'
+    # probe over mjData's contacts, a noisy load cell, the reference table, two sliding-mode laws
+    ("hip-robot-tracking", 1.2, {}),
 ])
 def test_the_compiled_loop_gives_the_python_loops_run_bit_for_bit(name, duration, overrides):
     with kernels.python_loop():
@@ -58,6 +61,31 @@ def test_the_compiled_loop_records_the_same_samples(tmp_path):
 def test_a_reference_run_uses_the_python_loop():
     with kernels.reference_implementations():
         assert _run("int2bot-squat", 0.05).loop == "python"
+
+
+def test_arena_views_follow_the_contacts_and_constraint_rows_step_by_step():
+    """mjData's contact and constraint arrays move in its arena; the views read them where they are."""
+    from numba import njit as _njit
+
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><geom type='plane' size='1 1 .1'/><body pos='0 0 .3'><freejoint/>"
+        "<geom type='box' size='.1 .1 .1'/></body></worldbody></mujoco>")
+    data = mujoco.MjData(model)
+    arena = compiled.arena_views(data)
+    assert arena is not None
+    seen = set()
+    for _ in range(400):  # falls, lands, bounces: the counts change
+        mujoco.mj_step(model, data)
+        n, kinds, ids, force = compiled.efc_rows(arena.sizes, arena.pointers, arena.efc_force)
+        ncon, words = compiled.contact_words(arena.sizes, arena.pointers, arena.contact_words)
+        assert (n, ncon) == (data.nefc, data.ncon)
+        np.testing.assert_array_equal(force[:n], data.efc_force)
+        np.testing.assert_array_equal(kinds[:n], data.efc_type)
+        for i in range(ncon):
+            g = arena.geom_word + i * arena.contact_words
+            assert tuple(words[g:g + 2]) == tuple(data.contact.geom[i])
+        seen.add(ncon)
+    assert 0 in seen and len(seen) > 1
 
 
 def test_time_view_is_data_time():

@@ -19,6 +19,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from leg_testbench.control import SignalInfo
 from leg_testbench.gait import GaitCycle, load_cycle
@@ -159,6 +160,22 @@ class ReferenceInput:
         if k >= self._n:
             k = self._n - 1
         out[:] = self._rows[k]
+
+    def compiled(self, model, data, out: np.ndarray):
+        """:meth:`read` as a compiled-loop part."""
+        from leg_testbench.compiled import Call
+
+        return (Call(_table_row, (self._rows, float(self._period), out)),)
+
+
+@njit(cache=True)
+def _table_row(t, rows, period, out):
+    """ReferenceInput.read: the row of tick round(t / period), the last past the end."""
+    k = int(t / period + 0.5)
+    if k >= rows.shape[0]:
+        k = rows.shape[0] - 1
+    for j in range(out.shape[0]):
+        out[j] = rows[k, j]
 
 
 def vertical_reference_m(vertical_rad: np.ndarray) -> np.ndarray:

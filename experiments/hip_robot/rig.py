@@ -23,7 +23,9 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numba import njit
 
+from leg_testbench.compiled import contact_words, mj_contactForce
 from leg_testbench.prosthesis import HydraulicKneeDamper
 from leg_testbench.rig import Param, RigDefinition, spec_element
 from leg_testbench.sensing import Encoder, ForceSensor, Noise
@@ -255,6 +257,45 @@ class SoleContactProbe:
                 else:
                     fore += self._f[0]
         out[0], out[1] = heel, fore
+
+    def compiled(self, model: mujoco.MjModel, data: mujoco.MjData, start: int, stop: int):
+        """:meth:`read` as a compiled-loop part, or None where mjData's contacts cannot be read from numba."""
+        from leg_testbench.compiled import Call, arena_views
+
+        arena = arena_views(data)
+        if arena is None:
+            return None
+        heel = np.array(sorted(self._heel), dtype=np.int64)
+        fore = np.array(sorted(self._fore), dtype=np.int64)
+        return (Call(_sole_contact, (start, np.uintp(model._address), np.uintp(data._address), arena.sizes,
+                                     arena.pointers, arena.contact_words, arena.geom_word, heel, fore,
+                                     np.uintp(self._f.ctypes.data), self._f)),)
+
+
+@njit(cache=True)
+def _member(g, ids):
+    for k in range(ids.shape[0]):
+        if ids[k] == g:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _sole_contact(t, row, start, mp, dp, sizes, pointers, stride, geom_word, heel_ids, fore_ids, f_address, f):
+    """SoleContactProbe.read over mjData's contacts (the same sums, in contact order)."""
+    n, words = contact_words(sizes, pointers, stride)
+    heel = fore = 0.0
+    for i in range(n):
+        g0, g1 = words[i * stride + geom_word], words[i * stride + geom_word + 1]
+        which = 1 if (_member(g0, heel_ids) or _member(g1, heel_ids)) else (
+            2 if (_member(g0, fore_ids) or _member(g1, fore_ids)) else 0)
+        if which:
+            mj_contactForce(mp, dp, i, f_address)
+            if which == 1:
+                heel += f[0]
+            else:
+                fore += f[0]
+    row[start], row[start + 1] = heel, fore
 
 
 RIG = RigDefinition(
