@@ -29,3 +29,16 @@ class BeltSetpoint:
 
     def signals(self) -> Mapping[str, float]:
         return {}
+
+    def compiled(self, frame):
+        """The tick as a compiled-loop part (leg_testbench.compiled): the set-point copied through."""
+        import numpy as np
+
+        from leg_testbench.compiled import Call, CompiledController, take
+
+        self._index = np.array([0], dtype=np.int64)  # the slot's frame is its one input, reference/belt_speed
+        self._command = np.zeros(1)
+        if len(frame) != 1:
+            return None
+        return CompiledController((Call(take, (frame, self._index, self._command)),), ("belt_speed",), self._command,
+                                  np.zeros(0))

@@ -290,8 +290,10 @@ def chunk(mp, dp, n, stop_time, check_every, steps0, time, next_tick, period, fr
     off_cmd, off_sig, off_true, off_probe = offsets[0], offsets[1], offsets[2], offsets[3]
     for k in range(n):
         ticking = time[0] >= next_tick[0] - 1e-9
-        if ticking and noise[0] >= noise[1]:
-            return k, 1
+        if ticking:
+            for cursor_ in noise:
+                if cursor_[0] >= cursor_[1]:
+                    return k, 1
         mj_step1(mp, dp)
 {block("control", 8)}
         tick_t = -1.0
@@ -388,13 +390,20 @@ class CompiledRun:
     """The bound chunk kernel of one run; :meth:`advance` runs up to ``n`` physics steps.
 
     ``next_tick`` (1,) and ``cursor`` (2,: the next trace row, the last row written) are the runner's
-    tick time and row count, shared with the kernel; ``refill()`` draws the sensors' next noise block."""
+    tick time and row count, shared with the kernel. Random streams drawn ahead in blocks (sensor
+    noise, a probe's) each have a cursor (next row, rows drawn) the loop checks before a tick."""
 
     def __init__(self, chunk, pointers: tuple, time: np.ndarray, period: float, tail: tuple, parts: tuple,
-                 refill):
+                 refills: tuple):
         self._chunk, self._pointers, self._time, self._period = chunk, pointers, time, period
-        self._tail, self._parts, self.refill = tail, parts, refill
+        self._tail, self._parts, self._refills = tail, parts, refills
         self.next_tick, self.cursor = np.zeros(1), tail[6]
+
+    def refill(self) -> None:
+        """Draw the next block of every random stream whose block is used up."""
+        for cursor, refill in zip(self._tail[-1], self._refills):
+            if cursor[0] >= cursor[1]:
+                refill()
 
     def advance(self, steps0: int, n: int, stop_time: float, check_every: int) -> tuple[int, int]:
         """(steps done, why it stopped: OK, NEED_NOISE or BAD_COMMAND)."""
@@ -427,10 +436,29 @@ def own_compiled_form(part, method: str) -> bool:
     return True
 
 
-def _calls(part, method: str, *args) -> tuple[Call, ...] | None:
+@dataclass(frozen=True)
+class WithStreams:
+    """A part's calls with the random streams it draws ahead in blocks: (cursor, refill) pairs, a
+    cursor being int64 (next row, rows drawn) that the part's kernel advances."""
+
+    calls: tuple[Call, ...]
+    streams: tuple = ()
+
+
+def _calls(part, method: str, *args):
     if not own_compiled_form(part, method):
         return None
     return getattr(part, method)(*args)
+
+
+def _add(groups, group, streams, calls) -> bool:
+    if calls is None:
+        return False
+    if isinstance(calls, WithStreams):
+        streams += calls.streams
+        calls = calls.calls
+    groups[group] += calls
+    return True
 
 
 def build(runner, model: mujoco.MjModel, data: mujoco.MjData, post, before_tick) -> CompiledRun | None:
@@ -438,31 +466,26 @@ def build(runner, model: mujoco.MjModel, data: mujoco.MjData, post, before_tick)
     if not AVAILABLE:
         return None
     groups: dict[str, list[Call]] = {g: [] for g in _GROUP_ORDER}
-    for group, parts, method in (("control", runner.devices, "compiled_control"),
-                                 ("post", post, "compiled_post_step"),
-                                 ("before_tick", before_tick, "compiled_post_step")):
-        for part in parts:
-            calls = _calls(part, method, model, data)
-            if calls is None:
-                return None
-            groups[group] += calls
     sensors = _calls(runner.sensors, "compiled", data, runner._sensor_values)
     if sensors is None:
         return None
     sensor_calls, noise, refill = sensors
+    streams = [(noise, refill)]
     groups["sensors"] += sensor_calls
+    for group, parts, method in (("control", runner.devices, "compiled_control"),
+                                 ("post", post, "compiled_post_step"),
+                                 ("before_tick", before_tick, "compiled_post_step")):
+        for part in parts:
+            if not _add(groups, group, streams, _calls(part, method, model, data)):
+                return None
     values = runner.frame.values
     for source, where in runner._input_slices:
-        calls = _calls(source, "compiled", model, data, values[where])
-        if calls is None:
+        if not _add(groups, "inputs", streams, _calls(source, "compiled", model, data, values[where])):
             return None
-        groups["inputs"] += calls
     for group, slots in (("probes", runner._probe_slices), ("late", runner._late_probes)):
         for probe, (start, stop) in slots:
-            calls = _calls(probe, "compiled", model, data, start, stop)
-            if calls is None:
+            if not _add(groups, group, streams, _calls(probe, "compiled", model, data, start, stop)):
                 return None
-            groups[group] += calls
     controller = _calls(runner.controller, "compiled", values)
     if controller is None:
         return None
@@ -480,7 +503,7 @@ def build(runner, model: mujoco.MjModel, data: mujoco.MjData, post, before_tick)
     tail = (values, runner.hold, controller.command, perm, controller.signals, runner._rows,
             np.zeros(2, dtype=np.int64), offsets, runner._joint_qpos.astype(np.int64), data.qpos,
             drives._free_slots.astype(np.int64), drives._free_ids.astype(np.int64), data.ctrl, data.qvel,
-            len(lim) > 0, tables, noise)
+            len(lim) > 0, tables, tuple(cursor for cursor, _ in streams))
     parts = tuple(call.args for g in _GROUP_ORDER for call in groups[g])
     return CompiledRun(loop_for(groups), (np.uintp(model._address), np.uintp(data._address)), time_view(data),
-                       float(runner._period), tail, parts, refill)
+                       float(runner._period), tail, parts, tuple(r for _, r in streams))

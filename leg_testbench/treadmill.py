@@ -536,6 +536,37 @@ class Treadmill:
         return (fx, fy, fz), (mx, my, mz)
 
 
+PROFILE_CONSTANT, PROFILE_SAMPLED = 0, 1
+
+
+def profile_table(profile) -> tuple[int, np.ndarray, float] | None:
+    """A speed profile as :func:`profile_value`'s arguments (kind, values, rate): a Constant, or a profile
+    of evenly spaced samples (``samples`` at ``rate`` Hz, linear between, held outside: RandomSpeed);
+    None for the others (Ramp, Piecewise, a function), which stay Python."""
+    if isinstance(profile, Constant):
+        return PROFILE_CONSTANT, np.array([profile.v]), 0.0
+    samples, rate = getattr(profile, "samples", None), getattr(profile, "rate", None)
+    if type(profile).__name__ == "RandomSpeed" and samples is not None and rate is not None:
+        return PROFILE_SAMPLED, np.ascontiguousarray(samples, dtype=float), float(rate)
+    return None
+
+
+@njit(cache=True)
+def profile_value(t, kind, values, rate):
+    """v(t) of a profile_table(): the same operations as the profile's own __call__."""
+    if kind == 0:
+        return values[0]
+    x = t * rate
+    n = values.shape[0]
+    if x <= 0.0:
+        return values[0]
+    i = int(x)
+    if i >= n - 1:
+        return values[n - 1]
+    f = x - i
+    return values[i] + f * (values[i + 1] - values[i])
+
+
 @njit(cache=True)
 def _wrap_belts(qpos, qadr, lo, hi, length, offset, count):
     """Treadmill.post_step: a belt slide past either end of its range moves back by one wrap length."""

@@ -26,6 +26,9 @@ def _run(name, duration, overrides=None, recorder=None):
     # the treadmill, the knee damper's stance valve on the stop's constraint force, the sole contacts'
     # probe over mjData's contacts, a noisy load cell, the reference table, two sliding-mode laws
     ("hip-robot-tracking", 1.2, {}),
+    # the belt drive's ramps to a generated speed profile, the plate's pitch moment before each tick and
+    # its noise drawn ahead in blocks (a probe's own random stream)
+    ("treadmill-compensation", 12.0, {"mode": "sim"}),
 ])
 def test_the_compiled_loop_gives_the_python_loops_run_bit_for_bit(name, duration, overrides):
     with kernels.python_loop():

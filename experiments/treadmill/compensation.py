@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from leg_testbench.control import SignalInfo, Slot
 from leg_testbench.controllers import belt_setpoint
@@ -54,7 +55,7 @@ from leg_testbench.inertial_compensation import (PACKAGED_TRIALS, TRIM_S, Compen
 from leg_testbench.perturbation import SEED_CUTOFF_HZ, V_MAX, V_MIN, RandomSpeed, calibrate
 from leg_testbench.rig import Param, Rig
 from leg_testbench.sim import RunResult
-from leg_testbench.treadmill import Treadmill, as_profile
+from leg_testbench.treadmill import Treadmill, as_profile, profile_table, profile_value
 
 from .rig import BeltDrive
 
@@ -79,6 +80,21 @@ class BeltSetpointInput:
 
     def read(self, t: float, data, out: np.ndarray) -> None:
         out[0] = self.profile(t + self.lead)
+
+    def compiled(self, model, data, out: np.ndarray):
+        """As a compiled-loop part, for a constant or generated (RandomSpeed) profile; None for others."""
+        table = profile_table(self.profile)
+        if table is None:
+            return None
+        from leg_testbench.compiled import Call
+
+        return (Call(_profile_ahead, (*table, self.lead, out)),)
+
+
+@njit(cache=True)
+def _profile_ahead(t, kind, values, rate, lead, out):
+    """BeltSetpointInput.read: the profile one lead ahead."""
+    out[0] = profile_value(t + lead, kind, values, rate)
 
 
 BELT_SLOT = Slot("belt", "the treadmill drive's belt-speed set-point, from the protocol's belt-speed profile",
@@ -128,6 +144,73 @@ class _PlateProbe:
         out[1] = self._moment
         out[2] = self._artifact
         out[3] = self._speed
+
+    # -- the compiled loop's parts (leg_testbench.compiled): the state (pending speed, moment, artifact,
+    # speed) in one array, written back to the attributes by nothing: the Python path keeps its own
+    def compiled_control(self, model, data):
+        from leg_testbench.compiled import Call
+
+        self._fast = np.array([self._pending, self._moment, self._artifact, self._speed])
+        return (Call(_plate_pending, (self._fast, self._qvel, self._dof)),)
+
+    def compiled_post_step(self, model, data):
+        from leg_testbench.compiled import Call
+
+        tm, b = self.treadmill, self.treadmill.belts["belt"]
+        g = model.opt.gravity
+        ints = np.array([b.site, b.force_adr, b.torque_adr, b.plate, b.body, b.joint, b.dadr], dtype=np.int64)
+        floats = np.array([float(model.body_subtreemass[b.plate]), float(g[0]), float(g[1]), float(g[2]),
+                           float(model.body_mass[b.body]), b.pitch_inertia])
+        return (Call(_plate_pitch, (self._fast, ints, floats, data.site_xmat, data.sensordata, data.site_xpos,
+                                    data.subtree_com, data.qacc, data.xaxis, data.xipos)),)
+
+    def compiled(self, model, data, start: int, stop: int):
+        from leg_testbench.compiled import Call, WithStreams
+
+        block, cursor = np.zeros(4096), np.zeros(2, dtype=np.int64)
+
+        def refill():  # the generator's next draws, as many scalar draws would give them
+            block[:] = self.rng.standard_normal(block.size)
+            cursor[:] = (0, block.size)
+
+        return WithStreams((Call(_plate_read, (start, self._fast, self.noise, block, cursor)),), ((cursor, refill),))
+
+
+@njit(cache=True)
+def _plate_pending(state, qvel, dof):
+    state[0] = -qvel[dof]
+
+
+@njit(cache=True)
+def _plate_pitch(state, ints, floats, site_xmat, sensordata, site_xpos, subtree_com, qacc, xaxis, xipos):
+    """_PlateProbe.post_step: Treadmill.plate_wrench's pitch moment (its _raw and _zeroed, the same
+    operations in the same order), the artifact J a and the pending speed."""
+    site, force_adr, torque_adr, plate, body, joint, dof = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5], ints[6]
+    r = site_xmat[site]
+    t0, t1, t2 = sensordata[torque_adr], sensordata[torque_adr + 1], sensordata[torque_adr + 2]
+    my = r[3] * t0 + r[4] * t1 + r[5] * t2
+    ox, oz = site_xpos[site, 0], site_xpos[site, 2]
+    mass = floats[0]
+    wx, wz = -mass * floats[1], -mass * floats[3]
+    cx, cz = subtree_com[plate, 0] - ox, subtree_com[plate, 2] - oz
+    my -= cz * wx - cx * wz
+    a = qacc[dof]
+    if a != 0.0:
+        ma = floats[4] * a
+        ax, az = ma * xaxis[joint, 0], ma * xaxis[joint, 2]
+        px, pz = xipos[body, 0] - ox, xipos[body, 2] - oz
+        my -= pz * ax - px * az
+        my += floats[5] * a
+    state[1] = my
+    state[2] = floats[5] * qacc[dof]
+    state[3] = state[0]
+
+
+@njit(cache=True)
+def _plate_read(t, row, start, state, noise, block, cursor):
+    row[start] = state[1] + noise * block[cursor[0]]
+    row[start + 1], row[start + 2], row[start + 3] = state[1], state[2], state[3]
+    cursor[0] += 1
 
 
 

@@ -29,6 +29,8 @@ from typing import Any
 import math
 
 import mujoco
+import numpy as np
+from numba import njit
 
 from leg_testbench.perturbation import V_MAX, V_MIN
 from leg_testbench.rig import Param, RigDefinition
@@ -80,12 +82,24 @@ class BeltDrive:
         self._reg, self._act = reg.id, model.actuator(BELT).id
         self._lo, self._hi = (float(x) for x in model.actuator_ctrlrange[reg.id])
         self._dof = int(model.joint(BELT).dofadr[0])
-        self.speed = -float(data.qvel[self._dof])  # the speed reference [m/s]
-        self.target, self.rate = self.speed, 0.0
-        data.ctrl[self._reg] = self.speed
-        data.ctrl[self._act] = -self.speed
-        self._t = float(data.time)
+        speed = -float(data.qvel[self._dof])  # the speed reference [m/s]
+        # speed reference, set-point, ramp rate, time of the last step: one array (the compiled loop shares it)
+        self._state = np.array([speed, speed, 0.0, float(data.time)])
+        data.ctrl[self._reg] = speed
+        data.ctrl[self._act] = -speed
         self._ctrl = data.ctrl  # one view for the run (MjData builds a new one at every access)
+
+    speed = property(lambda self: float(self._state[0]), lambda self, v: self._state.__setitem__(0, v))
+    target = property(lambda self: float(self._state[1]), lambda self, v: self._state.__setitem__(1, v))
+    rate = property(lambda self: float(self._state[2]), lambda self, v: self._state.__setitem__(2, v))
+    _t = property(lambda self: float(self._state[3]), lambda self, v: self._state.__setitem__(3, v))
+
+    def compiled_control(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """:meth:`control` as a compiled-loop part (leg_testbench.compiled)."""
+        from leg_testbench.compiled import Call, time_view
+
+        limits = np.array([self._lo, self._hi, self.interval, self.max_accel])
+        return (Call(_belt_drive, (self._state, limits, time_view(data), self._ctrl, self._reg, self._act)),)
 
     def control(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         t = data.time
@@ -102,6 +116,25 @@ class BeltDrive:
             self.speed = speed
         self._t = t
         ctrl[self._act] = -self.speed
+
+
+@njit(cache=True)
+def _belt_drive(state, limits, time, ctrl, reg, act):
+    """BeltDrive.control on its state array (speed, target, rate, last time): the same arithmetic."""
+    t = time[0]
+    target = min(max(ctrl[reg], limits[0]), limits[1])
+    if target != state[1]:
+        state[1] = target
+        rate = (target - state[0]) / limits[2]
+        state[2] = min(max(rate, -limits[3]), limits[3])
+    if state[2] != 0.0:
+        speed = state[0] + state[2] * (t - state[3])
+        if (state[2] > 0.0) == (speed >= target):
+            speed = target
+            state[2] = 0.0
+        state[0] = speed
+    state[3] = t
+    ctrl[act] = -state[0]
 
 
 def edit_spec(spec: mujoco.MjSpec, p: Mapping[str, Any]) -> None:
