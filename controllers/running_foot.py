@@ -15,9 +15,11 @@ parameters :data:`PARAMS` (``law``, ``nb_*``, ``pid_*``). Pure: no I/O, no MuJoC
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
+from numba import njit
 
 from leg_testbench.control import RigIO, SignalFrame
 from leg_testbench.controllers.nussbaum import NussbaumAdaptive, NussbaumGains
@@ -135,6 +137,65 @@ class RunningFootController:
 
     def signals(self) -> Mapping[str, float]:
         return self._sig
+
+    def compiled(self, frame: np.ndarray):
+        """The tick as a compiled-loop part (leg_testbench.compiled) with the Nussbaum law (None with
+        the PID): the laws' states move into arrays at the tick the compiled loop takes over."""
+        if any(law.kind != "nussbaum" for law in self.laws.values()):
+            return None
+        from leg_testbench.compiled import Call, CompiledController
+
+        modes = {"measured": 0.0, "reference": 1.0, "none": 2.0}
+        # per joint: m, epsilon, beta, delta1, delta2, alpha, e-dot mode; state: integral, zeta, dhat
+        gains = np.array([[law.nb.gains.m, law.nb.gains.epsilon, law.nb.gains.beta, law.nb.gains.delta1,
+                           law.nb.gains.delta2, law.nb.gains.alpha, modes[law.edot_mode]]
+                          for law in (self._ankle, self._mtpj)])
+        self._nb_state = np.array([[law.nb.integral, law.nb.zeta, law.nb.dhat] for law in (self._ankle, self._mtpj)])
+        self._command_array, self._signal_array = np.zeros(len(ACTUATORS)), np.zeros(len(self._sig))
+        call = Call(_foot_tick, (frame, self._idx.astype(np.int64), np.array(self._lead), gains, self._nb_state,
+                                 float(self.period), self._command_array, self._signal_array), with_time=True)
+        return CompiledController((call,), ACTUATORS, self._command_array, self._signal_array, sync=self._sync)
+
+    def _sync(self) -> None:
+        """The laws' Python state and the signals from the compiled loop's arrays."""
+        for law, (integral, zeta, dhat) in zip((self._ankle, self._mtpj), self._nb_state.tolist()):
+            law.nb.integral, law.nb.zeta, law.nb.dhat = integral, zeta, dhat
+        self._sig.update(zip(tuple(self._sig), self._signal_array.tolist()))
+
+
+@njit(cache=True)
+def _nussbaum_step(t, error, edot, y_ref, dt, g, state):
+    """NussbaumAdaptive.step (eqs. 2-7) on ``state`` (integral, zeta, dhat): the same operations."""
+    m, epsilon, beta, delta1, delta2, alpha = g[0], g[1], g[2], g[3], g[4], g[5]
+    z = error + alpha * state[0]
+    smoothing = epsilon * math.exp(-beta * t)
+    ubar = m * z + z / (abs(z) + smoothing) * state[2] - y_ref + edot / alpha
+    zeta = state[1]
+    u = zeta * zeta * math.cos(zeta) * ubar
+    zeta_dot = delta1 * ubar * z
+    dhat_dot = delta2 * z * z / (abs(z) + epsilon * math.exp(-beta * t))
+    state[0] += error * dt
+    state[1] += zeta_dot * dt
+    state[2] += dhat_dot * dt
+    return u
+
+
+@njit(cache=True)
+def _foot_tick(t, frame, idx, lead, gains, state, dt, command, signals):
+    """RunningFootController.step with Nussbaum laws: commands in ACTUATORS order, signals in key order."""
+    ya, yva, ym, yvm = frame[idx[0]], frame[idx[1]], frame[idx[2]], frame[idx[3]]
+    q0, qd0, q1, qd1 = frame[idx[4]], frame[idx[5]], frame[idx[6]], frame[idx[7]]
+    q2, qd2, q3, qd3, q4, qd4 = frame[idx[8]], frame[idx[9]], frame[idx[10]], frame[idx[11]], frame[idx[12]], frame[
+        idx[13]]
+    command[0] = q3 + lead[1] * qd3  # shank_x
+    command[1] = q4 + lead[2] * qd4  # shank_z
+    command[2] = q2 + lead[0] * qd2  # shank_pitch
+    for j in range(2):
+        y, ydot, y_ref, yref_dot = (ya, yva, q0, qd0) if j == 0 else (ym, yvm, q1, qd1)
+        mode = gains[j, 6]
+        edot = (ydot - yref_dot) if mode == 0.0 else (-yref_dot if mode == 1.0 else 0.0)
+        command[3 + j] = _nussbaum_step(t, y - y_ref, edot, y_ref, dt, gains[j], state[j])
+        signals[2 * j], signals[2 * j + 1] = state[j, 1], state[j, 2]
 
 
 class Idle:

@@ -30,6 +30,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mujoco
+import numpy as np
+from numba import njit
 
 from .errors import BadInput
 
@@ -87,6 +89,19 @@ class CablePair:
             if t >= start:
                 current = routing
         return current
+
+
+@njit(cache=True)
+def _cable_friction(ints, floats, ten_length, frictionloss):
+    """CableTransmission.control without a routing change: each pair's tension (slack cables carry
+    none) and the joint friction it gives, the same arithmetic."""
+    for i in range(ints.shape[0]):
+        k, hi_pos, hi_neg, r_j, f0, fraction = (floats[i, 0], floats[i, 1], floats[i, 2], floats[i, 3], floats[i, 4],
+                                                floats[i, 5])
+        tp = ten_length[ints[i, 0]] - hi_pos
+        tn = ten_length[ints[i, 1]] - hi_neg
+        tension = k * ((tp if tp > 0.0 else 0.0) + (tn if tn > 0.0 else 0.0))
+        frictionloss[ints[i, 2]] = f0 + r_j * tension * fraction
 
 
 class _Bound:
@@ -148,6 +163,21 @@ class CableTransmission:
             tn = length[b.neg] - b.hi_neg
             tension = b.k * ((tp if tp > 0.0 else 0.0) + (tn if tn > 0.0 else 0.0))
             frictionloss[b.dof] = b.f0 + b.r_j * tension * b.fraction
+
+    def compiled_control(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """:meth:`control` as a compiled-loop part (leg_testbench.compiled), valid until the next routing
+        change (a change writes the model: Python applies it, then the loop asks again)."""
+        from .compiled import LATER, Call, Form
+
+        pending = [b.pair.schedule[b.next_index][0] for b in self._bound if b.next_index < len(b.pair.schedule)]
+        if pending and data.time >= min(pending) - 1e-12:
+            return LATER  # due at this step
+
+        bound = self._bound
+        ints = np.array([[b.pos, b.neg, b.dof] for b in bound], dtype=np.int64).reshape(-1, 3)
+        floats = np.array([[b.k, b.hi_pos, b.hi_neg, b.r_j, b.f0, b.fraction] for b in bound]).reshape(-1, 6)
+        return Form((Call(_cable_friction, (ints, floats, data.ten_length, model.dof_frictionloss)),),
+                    valid_until=min(pending, default=math.inf))
 
     # -- readings --------------------------------------------------------------------------------
     def tensions(self, data: mujoco.MjData) -> dict[str, float]:

@@ -15,7 +15,7 @@ loop, unchanged (DESIGN.md "The loop").
 
 Call conventions (what the generated loop passes besides a Call's own ``args``):
 
-* device control and post-step, controller: ``fn(*args)``;
+* device control and post-step, controller: ``fn(*args)`` (``fn(t, *args)`` with ``with_time``);
 * protocol input: ``fn(t, *args)`` with ``t`` the tick time;
 * probe: ``fn(t, row, *args)`` with ``row`` the tick's trace row (the probe writes its columns).
 """
@@ -26,6 +26,7 @@ import ctypes
 import glob
 import hashlib
 import importlib.util
+import math
 import os
 import sys
 import tempfile
@@ -60,6 +61,7 @@ class Call:
 
     fn: object
     args: tuple = ()
+    with_time: bool = False  # a controller's or device's kernel that takes the time first: fn(t, *args)
 
     def __post_init__(self):
         py = getattr(self.fn, "py_func", None)
@@ -263,6 +265,8 @@ def _source(groups: dict[str, list[Call]]) -> str:
             arg = f"a{len(params)}"
             params.append(arg)
             lead = {"inputs": "t, ", "probes": "t, row, ", "late": "tick_t, last_row, "}.get(group, "")
+            if call.with_time and not lead:
+                lead = "t, " if group in ("sensors", "controller") else "time[0], "
             lines.append(f"{names[ref]}({lead}*{arg})")
         calls[group] = lines or ["pass"]
 
@@ -384,6 +388,7 @@ class CompiledController:
     command_names: tuple[str, ...]
     command: np.ndarray
     signals: np.ndarray
+    sync: object = None  # called when the loop hands back to Python: the controller's Python state from its arrays
 
 
 class CompiledRun:
@@ -398,6 +403,13 @@ class CompiledRun:
         self._chunk, self._pointers, self._time, self._period = chunk, pointers, time, period
         self._tail, self._parts, self._refills = tail, parts, refills
         self.next_tick, self.cursor = np.zeros(1), tail[6]
+        self.valid_until = math.inf  # the loop hands back to Python once a step ends at or after it
+        self.syncs: tuple = ()
+
+    def sync(self) -> None:
+        """The parts' Python state from their arrays (before Python steps again, and after the run)."""
+        for fn in self.syncs:
+            fn()
 
     def refill(self) -> None:
         """Draw the next block of every random stream whose block is used up."""
@@ -437,62 +449,88 @@ def own_compiled_form(part, method: str) -> bool:
 
 
 @dataclass(frozen=True)
-class WithStreams:
-    """A part's calls with the random streams it draws ahead in blocks: (cursor, refill) pairs, a
-    cursor being int64 (next row, rows drawn) that the part's kernel advances."""
+class Form:
+    """A part's compiled form with more than calls: the random streams it draws ahead in blocks
+    ((cursor, refill) pairs, a cursor int64 (next row, rows drawn) that its kernel advances), and the
+    sim time from which it no longer holds (a routing change at 10 s: the loop hands back to Python
+    there and asks again)."""
 
     calls: tuple[Call, ...]
     streams: tuple = ()
+    valid_until: float = math.inf
+    sync: object = None  # called when the loop hands back to Python: the part's Python state from its arrays
+
+
+class _Later:
+    """What a part returns for "not yet" (a controller before its start-up, a change due now): the
+    runner steps in Python and asks again at its next check."""
+
+    def __repr__(self) -> str:
+        return "LATER"
+
+
+LATER = _Later()
+
+
+class _Unavailable(Exception):
+    def __init__(self, later: bool):
+        self.later = later
 
 
 def _calls(part, method: str, *args):
     if not own_compiled_form(part, method):
-        return None
-    return getattr(part, method)(*args)
+        raise _Unavailable(False)
+    out = getattr(part, method)(*args)
+    if out is None or out is LATER:
+        raise _Unavailable(out is LATER)
+    return out
 
 
-def _add(groups, group, streams, calls) -> bool:
-    if calls is None:
-        return False
-    if isinstance(calls, WithStreams):
-        streams += calls.streams
-        calls = calls.calls
-    groups[group] += calls
-    return True
-
-
-def build(runner, model: mujoco.MjModel, data: mujoco.MjData, post, before_tick) -> CompiledRun | None:
-    """The compiled loop for this runner's parts, or None when one of them has no compiled form."""
+def build(runner, model: mujoco.MjModel, data: mujoco.MjData, post, before_tick) -> tuple[CompiledRun | None, bool]:
+    """(the compiled loop for this runner's parts or None, whether to ask again later): None when a part
+    has no compiled form (for good, or LATER: not yet)."""
     if not AVAILABLE:
-        return None
+        return None, False
+    try:
+        return _build(runner, model, data, post, before_tick), False
+    except _Unavailable as why:
+        return None, why.later
+
+
+def _build(runner, model, data, post, before_tick) -> CompiledRun:
     groups: dict[str, list[Call]] = {g: [] for g in _GROUP_ORDER}
-    sensors = _calls(runner.sensors, "compiled", data, runner._sensor_values)
-    if sensors is None:
-        return None
-    sensor_calls, noise, refill = sensors
-    streams = [(noise, refill)]
+    streams, until, syncs = [], [math.inf], []
+
+    def add(group, calls):
+        if isinstance(calls, Form):
+            streams.extend(calls.streams)
+            until.append(calls.valid_until)
+            if calls.sync is not None:
+                syncs.append(calls.sync)
+            calls = calls.calls
+        groups[group] += calls
+
+    controller = _calls(runner.controller, "compiled", runner.frame.values)  # first: a user's has none
+    if set(controller.command_names) != set(runner.command_names) or len(controller.signals) != len(
+            runner._signal_keys):
+        raise _Unavailable(False)  # not the commands or signals the runner checked at reset: Python's checks apply
+    sensor_calls, noise, refill = _calls(runner.sensors, "compiled", data, runner._sensor_values)
+    streams.append((noise, refill))
     groups["sensors"] += sensor_calls
     for group, parts, method in (("control", runner.devices, "compiled_control"),
                                  ("post", post, "compiled_post_step"),
                                  ("before_tick", before_tick, "compiled_post_step")):
         for part in parts:
-            if not _add(groups, group, streams, _calls(part, method, model, data)):
-                return None
+            add(group, _calls(part, method, model, data))
     values = runner.frame.values
     for source, where in runner._input_slices:
-        if not _add(groups, "inputs", streams, _calls(source, "compiled", model, data, values[where])):
-            return None
+        add("inputs", _calls(source, "compiled", model, data, values[where]))
     for group, slots in (("probes", runner._probe_slices), ("late", runner._late_probes)):
         for probe, (start, stop) in slots:
-            if not _add(groups, group, streams, _calls(probe, "compiled", model, data, start, stop)):
-                return None
-    controller = _calls(runner.controller, "compiled", values)
-    if controller is None:
-        return None
-    if set(controller.command_names) != set(runner.command_names) or len(controller.signals) != len(
-            runner._signal_keys):
-        return None  # not the commands or signals the runner checked at reset: the Python loop's checks apply
+            add(group, _calls(probe, "compiled", model, data, start, stop))
     groups["controller"] += controller.calls
+    if controller.sync is not None:
+        syncs.append(controller.sync)
     perm = np.array([controller.command_names.index(n) for n in runner.command_names], dtype=np.int64)
     drives = runner.drives
     lim = drives.limited
@@ -505,5 +543,7 @@ def build(runner, model: mujoco.MjModel, data: mujoco.MjData, post, before_tick)
             drives._free_slots.astype(np.int64), drives._free_ids.astype(np.int64), data.ctrl, data.qvel,
             len(lim) > 0, tables, tuple(cursor for cursor, _ in streams))
     parts = tuple(call.args for g in _GROUP_ORDER for call in groups[g])
-    return CompiledRun(loop_for(groups), (np.uintp(model._address), np.uintp(data._address)), time_view(data),
-                       float(runner._period), tail, parts, tuple(r for _, r in streams))
+    run = CompiledRun(loop_for(groups), (np.uintp(model._address), np.uintp(data._address)), time_view(data),
+                      float(runner._period), tail, parts, tuple(r for _, r in streams))
+    run.valid_until, run.syncs = min(until), tuple(syncs)
+    return run

@@ -14,7 +14,9 @@ from collections.abc import Mapping, Sequence
 
 import mujoco
 import numpy as np
+from numba import njit
 
+from . import kernels
 from .errors import BadInput
 
 __all__ = ["SolePressure"]
@@ -51,8 +53,13 @@ class SolePressure:
             self._reduce[k, a:b] = 1.0 / (b - a)
         self._reduce[-1, :] = pad_area
         self._buf = np.zeros(n_pad)
-        self._reduced = np.zeros(len(self.regions) + 1)
-        self.load = 0.0  # total load through the pads at the last read() [N]
+        self._reduced = np.zeros(len(self.regions) + 1)  # region means, then the total load through the pads [N]
+        self._dofs64 = self._dofs.astype(np.int64)
+
+    @property
+    def load(self) -> float:
+        """The total load through the pads at the last read() [N]."""
+        return float(self._reduced[-1])
 
     def pad_pressures(self, data: mujoco.MjData, out: np.ndarray) -> None:
         data.qfrc_passive.take(self._dofs, out=self._buf)  # the method: np.take adds two Python frames
@@ -60,9 +67,40 @@ class SolePressure:
         np.maximum(self._buf, 0.0, out=out)  # a pad in the air with its damper extending carries no load
 
     def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None:
-        n = self._n_pad
+        if kernels.enabled():
+            _sole_read(data.qfrc_passive, self._dofs64, self._scale, self._reduce, self._reduced, out, 0)
+            return
+        n = self._n_pad  # the reference: numpy (its np.dot may sum in another order than the kernel)
         pads = out[:n]
         self.pad_pressures(data, pads)
         np.dot(self._reduce, pads, out=self._reduced)
         out[n:] = self._reduced[:-1]
-        self.load = float(self._reduced[-1])
+
+    def compiled(self, model: mujoco.MjModel, data: mujoco.MjData, start: int, stop: int):
+        """:meth:`read` as a compiled-loop part (leg_testbench.compiled)."""
+        from .compiled import Call
+
+        return (Call(_sole_probe, (data.qfrc_passive, self._dofs64, self._scale, self._reduce, self._reduced, start)),)
+
+
+@njit(cache=True)
+def _sole_read(qfrc_passive, dofs, scale, reduce, reduced, out, start):
+    """SolePressure.read: each pad's pressure (its spring-damper load over its area, none in tension),
+    then the region means and the total load (rows of ``reduce``) summed in pad order."""
+    n = dofs.shape[0]
+    for i in range(n):
+        x = qfrc_passive[dofs[i]] * scale
+        out[start + i] = x if (x >= 0.0 or x != x) else 0.0  # np.maximum(x, 0.0), NaN kept
+    m = reduce.shape[0]
+    for k in range(m):
+        total = 0.0
+        for i in range(n):
+            total += reduce[k, i] * out[start + i]
+        reduced[k] = total
+    for k in range(m - 1):
+        out[start + n + k] = reduced[k]
+
+
+@njit(cache=True)
+def _sole_probe(t, row, qfrc_passive, dofs, scale, reduce, reduced, start):
+    _sole_read(qfrc_passive, dofs, scale, reduce, reduced, row, start)

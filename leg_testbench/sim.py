@@ -349,6 +349,7 @@ class Runner:
         self._qpos = data.qpos  # a view into MjData, valid for the life of data
         devices, tick, drives, hold = self.devices, self._tick, self.drives, self.hold
         limited = drives.apply_limited if len(drives.limited) else None
+        fast = None
         try:
             if reset_fault is not None:
                 raise reset_fault
@@ -358,18 +359,22 @@ class Runner:
             step1, step2, step = mujoco.mj_step1, mujoco.mj_step2, mujoco.mj_step
             # the compiled loop (leg_testbench.compiled) takes over after the first tick, where a
             # controller has done its start-up work in Python; None: every part's Python form
-            fast, try_fast = None, kernels.compiled_loop()
+            fast, retry = None, kernels.compiled_loop()
             self._fast_used = False
+            attempt = 0  # the step at which to ask the parts for their compiled forms (again)
             steps = 0
             while steps < steps_total:
-                if try_fast and self._n >= 1:
-                    try_fast = False
-                    fast = compiled.build(self, model, data, post, before_tick)
-                    self._fast_used = fast is not None
+                if retry and steps >= attempt and self._n >= 1:
+                    fast, retry = compiled.build(self, model, data, post, before_tick)
+                    self._fast_used = self._fast_used or fast is not None
+                    attempt = steps - steps % check_every + check_every  # a LATER: at the next check
                 if fast is not None:
                     steps, fault = self._advance(fast, data, steps, steps_total, check_every, progress_every)
                     if fault is not None:
                         raise fault
+                    if data.time >= fast.valid_until - 1e-12:  # a part's form ends here: Python, then ask again
+                        fast.sync()
+                        fast, retry, attempt = None, True, steps
                     continue
                 steps += 1
                 if split:
@@ -403,6 +408,8 @@ class Runner:
             signum = int(stop.signum) if isinstance(stop, Interrupted) else int(_signal.SIGINT)
             status, message = "interrupted", f"interrupted by {_signal.Signals(signum).name} at t={data.time:.4f} s"
         finally:
+            if fast is not None:
+                fast.sync()
             mujoco.set_mjcb_control(previous)
             if recorder is not None:
                 recorder.close()  # its last batch and footer are part of the run's cost
@@ -438,7 +445,8 @@ class Runner:
         A chunk ends at a check (every ``check_every`` steps), at a recorder sample, when the sensors'
         noise block is used up, or at a bad command; what follows its last step is :meth:`_after_step`."""
         n = min(steps_total - steps, check_every - steps % check_every)
-        stop_time = self.recorder.due_time() if self.recorder is not None else math.inf
+        stop_time = min(self.recorder.due_time() if self.recorder is not None else math.inf,
+                        fast.valid_until - 1e-12)
         fast.next_tick[0] = self._next_tick
         fast.cursor[0], fast.cursor[1] = self._n, self._last_index
         k, why = fast.advance(steps, n, stop_time, check_every)

@@ -125,7 +125,8 @@ class SlotBank:
             return None
 
         gather = Call(take, (frame, self._single.index.astype(np.int64), self._single.frame.values))
-        return CompiledController((gather,) + tuple(inner.calls), inner.command_names, inner.command, inner.signals)
+        return CompiledController((gather,) + tuple(inner.calls), inner.command_names, inner.command, inner.signals,
+                                  inner.sync)
 
     def signals(self) -> Mapping[str, float]:
         if self._single is not None:

@@ -29,6 +29,9 @@ def _run(name, duration, overrides=None, recorder=None):
     # the belt drive's ramps to a generated speed profile, the plate's pitch moment before each tick and
     # its noise drawn ahead in blocks (a probe's own random stream)
     ("treadmill-compensation", 12.0, {"mode": "sim"}),
+    # cables, pad sole, Nussbaum laws; the routing change at 0.6 s hands the loop back to Python for its
+    # step (the laws' state synced both ways), then compiled again
+    ("running-foot-shoe-test", 1.0, {"routing_change_s": 0.6}),
 ])
 def test_the_compiled_loop_gives_the_python_loops_run_bit_for_bit(name, duration, overrides):
     with kernels.python_loop():

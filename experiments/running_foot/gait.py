@@ -47,6 +47,7 @@ from collections.abc import Mapping
 
 import mujoco
 import numpy as np
+from numba import njit
 from scipy.interpolate import PchipInterpolator
 
 from leg_testbench.control import SignalInfo, Slot
@@ -256,6 +257,25 @@ class GaitReference:
     def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None:
         out[:] = self._rows[self.gait.index(t)]
 
+    def compiled(self, model, data, out: np.ndarray):
+        """:meth:`read` as a compiled-loop part (leg_testbench.compiled)."""
+        from leg_testbench.compiled import Call
+
+        return (Call(_stride_row, (np.array(self._rows, dtype=float), float(self.gait.dt), out)),)
+
+
+@njit(cache=True)
+def _stride_index(t, dt, n):
+    """RunningGait.index: the stride table's sample at t mod T (round half to even, as Python's round)."""
+    return int(np.rint(t / dt)) % n
+
+
+@njit(cache=True)
+def _stride_row(t, rows, dt, out):
+    k = _stride_index(t, dt, rows.shape[0])
+    for j in range(out.shape[0]):
+        out[j] = rows[k, j]
+
 
 class LoadForceReference:
     """Probe: the stance force profile F(t) the load axis' reference assumes [N] (protocol, for the record)."""
@@ -267,3 +287,13 @@ class LoadForceReference:
 
     def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None:
         out[0] = self.gait.force_list[self.gait.index(t)]
+
+    def compiled(self, model, data, start: int, stop: int):
+        from leg_testbench.compiled import Call
+
+        return (Call(_force_at, (start, np.array(self.gait.force_list, dtype=float), float(self.gait.dt))),)
+
+
+@njit(cache=True)
+def _force_at(t, row, start, force, dt):
+    row[start] = force[_stride_index(t, dt, force.shape[0])]

@@ -56,6 +56,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from leg_testbench.controllers.running_foot import PARAMS as CONTROL_PARAMS, RunningFootController
 from leg_testbench.experiment import (DurationNeed, Experiment, RunContext, Setup, initial_perturbation_param,
@@ -88,6 +89,17 @@ class SoleLoad:
 
     def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None:
         out[0] = self.sole.load
+
+    def compiled(self, model, data, start: int, stop: int):
+        from leg_testbench.compiled import Call
+
+        return (Call(_last_of, (start, self.sole._reduced)),)
+
+
+@njit(cache=True)
+def _last_of(t, row, start, values):
+    """SoleLoad.read: the sole's total load, the last of its reduced values."""
+    row[start] = values[values.shape[0] - 1]
 
 
 def stances(t: np.ndarray, fz: np.ndarray, threshold: float, stride: float, contact: float,

@@ -146,12 +146,15 @@ class _PlateProbe:
         out[3] = self._speed
 
     # -- the compiled loop's parts (leg_testbench.compiled): the state (pending speed, moment, artifact,
-    # speed) in one array, written back to the attributes by nothing: the Python path keeps its own
+    # speed) in one array, written back to the attributes when the loop hands back to Python
     def compiled_control(self, model, data):
-        from leg_testbench.compiled import Call
+        from leg_testbench.compiled import Call, Form
 
         self._fast = np.array([self._pending, self._moment, self._artifact, self._speed])
-        return (Call(_plate_pending, (self._fast, self._qvel, self._dof)),)
+        return Form((Call(_plate_pending, (self._fast, self._qvel, self._dof)),), sync=self._sync)
+
+    def _sync(self) -> None:
+        self._pending, self._moment, self._artifact, self._speed = self._fast.tolist()
 
     def compiled_post_step(self, model, data):
         from leg_testbench.compiled import Call
@@ -165,7 +168,7 @@ class _PlateProbe:
                                     data.subtree_com, data.qacc, data.xaxis, data.xipos)),)
 
     def compiled(self, model, data, start: int, stop: int):
-        from leg_testbench.compiled import Call, WithStreams
+        from leg_testbench.compiled import Call, Form
 
         block, cursor = np.zeros(4096), np.zeros(2, dtype=np.int64)
 
@@ -173,7 +176,7 @@ class _PlateProbe:
             block[:] = self.rng.standard_normal(block.size)
             cursor[:] = (0, block.size)
 
-        return WithStreams((Call(_plate_read, (start, self._fast, self.noise, block, cursor)),), ((cursor, refill),))
+        return Form((Call(_plate_read, (start, self._fast, self.noise, block, cursor)),), ((cursor, refill),))
 
 
 @njit(cache=True)
