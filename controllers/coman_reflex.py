@@ -179,6 +179,20 @@ class ComanReflex:
         return self.cmd
 
 
+@njit(cache=True)
+def coman_step(frame, used, v, layout, thr, w, phi, x, K, fmax, delays, buf, state, alpha, stim, signals, P, C, G,
+               lce, act, dt, nsub, force, lmtu, arms, torque, cmd, r_rel, k_ta, phi_ta_th, soft, lce_prev, period, ft,
+               mass, metabolic):
+    """ComanReflex.step from the slot's frame (its entries ``used`` gathered into ``v``): the tick
+    (:func:`coman_tick`) and the period's metabolic power into ``metabolic[0]``; the same operations."""
+    for k in range(used.shape[0]):
+        v[k] = frame[used[k]]
+    lce_prev[:] = lce
+    coman_tick(layout, thr, w, v, phi, x, K, fmax, delays, buf, state, alpha, stim, signals, P, C, G, lce, act, dt,
+               nsub, force, lmtu, arms, torque, cmd, r_rel, k_ta, phi_ta_th, soft)
+    metabolic[0] = umberger_power(P, C, lce_prev, lce, act, stim, force, period, ft, mass)
+
+
 # --- metabolic energy of the virtual muscles (seed §III-D: "metabolic energy consumption in the virtual
 # muscles contraction per unit distance walked") -------------------------------------------------------
 # The muscles module has no metabolic model; this is Umberger, Gerritsen & Martin (2003), "A model of

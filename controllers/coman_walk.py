@@ -19,10 +19,11 @@ from collections.abc import Mapping, Sequence
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from leg_testbench.controllers.arm_impedance import ArmImpedance
 from leg_testbench.controllers.coman_posture import JointPD
-from leg_testbench.controllers.coman_reflex import ComanReflex
+from leg_testbench.controllers.coman_reflex import FAST_TWITCH_PCT, ComanReflex, coman_step
 
 # ComanReflex joint order: (l_ankle, l_knee, l_hip, r_ankle, r_knee, r_hip)
 GH_ORDER = ("LAnkSag", "LKneeSag", "LHipSag", "RAnkSag", "RKneeSag", "RHipSag")
@@ -119,6 +120,47 @@ class ComanLegs:
         return {"reflex_on": float(self.active), "stance_l": sig[0], "stance_r": sig[1],
                 "metabolic_power_w": self.law.metabolic_power if self.active else 0.0,
                 "stim_l_TA": stim[1], "stim_r_TA": stim[8]}
+
+    def compiled(self, frame: np.ndarray):
+        """The tick as a compiled-loop part (leg_testbench.compiled), once the reflexes run (LATER during
+        the start-up PD)."""
+        from leg_testbench.compiled import LATER, Call, CompiledController
+
+        if not self.active:
+            return LATER
+        law, reflex, muscles = self.law.law, self.law.law.reflex, self.law.law.muscles
+        names = tuple(self._cmd)
+        command = np.array(list(self._cmd.values()))
+        slots = np.array([names.index(k) for k in self._cmd_keys], dtype=np.int64)  # where the 6 torques go
+        self._metabolic = np.array([self.law.metabolic_power])
+        self._signal_array = np.zeros(6)
+        v = np.zeros(len(self._used))
+        c = self.law
+        calls = (Call(coman_step, (frame, self._used.astype(np.int64), v, self._layout_used, law.stance_threshold,
+                                   law.load_weight, c.phi, law.x, reflex.K, reflex.fmax, reflex.delays, reflex.buf,
+                                   reflex.state, reflex.alpha, reflex.stim, reflex.signals, muscles.P, muscles.C,
+                                   muscles.G, muscles.lce, muscles.act, law.period / law.substeps, law.substeps,
+                                   muscles.force, muscles.lmtu, muscles.arms, muscles.torque, c.cmd, c.r_rel, c.k_ta,
+                                   c.phi_ta_th, c.soft, c._lce_prev, law.period, FAST_TWITCH_PCT, c._muscle_mass,
+                                   self._metabolic)),
+                 Call(_legs_out, (c.cmd, slots, command, reflex.signals, reflex.stim, self._metabolic,
+                                  self._signal_array)))
+        return CompiledController(calls, names, command, self._signal_array, sync=self._sync)
+
+    def _sync(self) -> None:
+        self.law.metabolic_power = float(self._metabolic[0])
+        self._cmd.update(zip(self._cmd_keys, self.law.cmd.tolist()))
+
+
+@njit(cache=True)
+def _legs_out(tau, slots, command, reflex_signals, stim, metabolic, signals):
+    """ComanLegs' command (the 6 torque references into their places) and signals in key order."""
+    for k in range(slots.shape[0]):
+        command[slots[k]] = tau[k]
+    signals[0] = 1.0
+    signals[1], signals[2] = reflex_signals[0], reflex_signals[1]
+    signals[3] = metabolic[0]
+    signals[4], signals[5] = stim[1], stim[8]
 
 
 class ArmKinematics:
@@ -262,7 +304,27 @@ class ComanArms:
             for j, val in zip(IMPEDANCE_JOINTS, tau.tolist()):
                 self._cmd[f"{s}{j}_torque"] = val
 
+    def compiled(self, frame: np.ndarray):
+        """The tick as a compiled-loop part without the eq. (5) impedance (held arms: the posture's
+        references; torque-driven joints at zero); None with it."""
+        if self.arms is not None:
+            return None
+        from leg_testbench.compiled import Call, CompiledController
+
+        names = tuple(self._cmd)
+        command = np.array(list(self._cmd.values()))
+        slots = np.array([names.index(a) for a in self._held], dtype=np.int64)
+        return CompiledController((Call(_held_arms, (frame, self._iref.astype(np.int64), slots, command)),), names,
+                                  command, np.zeros(0), sync=lambda: self._cmd.update(zip(names, command.tolist())))
+
     def signals(self) -> Mapping[str, float]:
         if self.arms is None:
             return {}
         return {f"arm_force_{s}_{ax}": self.arm_force[i, k] for i, s in enumerate("lr") for k, ax in enumerate("xyz")}
+
+
+@njit(cache=True)
+def _held_arms(frame, index, slots, command):
+    """ComanArms.step without impedance: each held joint's posture reference as its position command."""
+    for k in range(index.shape[0]):
+        command[slots[k]] = frame[index[k]]

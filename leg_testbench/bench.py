@@ -28,7 +28,9 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from numba import njit, types
 
+from . import compiled
 from .experiment import prepare
 from .record import Recorder
 
@@ -87,6 +89,22 @@ def _best(fn, repeats: int) -> tuple[float, float]:
     return _interleaved_best([fn], repeats)[0]
 
 
+_mj_setState = types.ExternalFunction("mj_setState", types.void(types.uintp, types.uintp, types.uintp, types.intc))
+_mj_step = types.ExternalFunction("mj_step", types.void(types.uintp, types.uintp))
+
+
+@njit(cache=True)
+def _replay(mp, dp, n, states, stride, sig, C, Q, X, ctrl, qfrc, xfrc, step_too):
+    """The bare loop: each step's start state and inputs written, then mj_step (or not)."""
+    for i in range(n):
+        _mj_setState(mp, dp, states + i * stride, sig)
+        ctrl[:] = C[i]
+        qfrc[:] = Q[i]
+        xfrc[:] = X[i]
+        if step_too:
+            _mj_step(mp, dp)
+
+
 def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3,
               evaluations: bool = True) -> dict[str, float]:
     from .registry import get_experiment
@@ -108,14 +126,23 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3,
 
     def replay(step_too: bool) -> float:
         """CPU time per step of the captured inputs replayed with ``mj_step`` (or, without, the same
-        state and input writes alone, which are subtracted: they are the replay's, not the physics')."""
+        state and input writes alone, which are subtracted: they are the replay's, not the physics'),
+        in one compiled loop (the runner's own loop is compiled: a Python loop around ``mj_step`` would
+        add its own microseconds to the limit)."""
         data = mujoco.MjData(model)
         previous = mujoco.get_mjcb_control()
         mujoco.set_mjcb_control(None)
-        ctrl, qfrc, xfrc = data.ctrl, data.qfrc_applied, data.xfrc_applied
-        S, C, Q, X = capture.start, capture.ctrl, capture.qfrc, capture.xfrc
-        set_state, step = mujoco.mj_setState, mujoco.mj_step
+        S = capture.start
         try:
+            if compiled.AVAILABLE:
+                t0 = _clock()
+                _replay(np.uintp(model._address), np.uintp(data._address), replay_steps, np.uintp(S.ctypes.data),
+                        S.strides[0], int(_START), capture.ctrl, capture.qfrc, capture.xfrc.reshape(len(capture.xfrc), -1),
+                        data.ctrl, data.qfrc_applied, data.xfrc_applied.reshape(-1), step_too)
+                return (_clock() - t0) / max(replay_steps, 1)
+            ctrl, qfrc, xfrc = data.ctrl, data.qfrc_applied, data.xfrc_applied
+            C, Q, X = capture.ctrl, capture.qfrc, capture.xfrc
+            set_state, step = mujoco.mj_setState, mujoco.mj_step
             t0 = _clock()
             for i in range(replay_steps):
                 set_state(model, data, S[i], _START)

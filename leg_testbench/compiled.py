@@ -47,12 +47,15 @@ if _LIB:
 AVAILABLE = bool(_LIB)  # elsewhere (Windows wheels) the Python loop runs
 mj_step1 = types.ExternalFunction("mj_step1", types.void(types.uintp, types.uintp))
 mj_step2 = types.ExternalFunction("mj_step2", types.void(types.uintp, types.uintp))
+# mj_objectVelocity(m, d, object type, id, result[6], local frame): the result as an array's address
+mj_objectVelocity = types.ExternalFunction("mj_objectVelocity", types.void(types.uintp, types.uintp, types.intc,
+                                                                           types.intc, types.uintp, types.intc))
 # mj_contactForce(m, d, contact id, result[6]): the result as the address of a float64 array
 mj_contactForce = types.ExternalFunction("mj_contactForce", types.void(types.uintp, types.uintp, types.intc,
                                                                        types.uintp))
 
 # why a chunk ended
-OK, NEED_NOISE, BAD_COMMAND = 0, 1, 2
+OK, NEED_NOISE, BAD_COMMAND, DIVERGED, UNSAFE = 0, 1, 2, 3, 4
 
 
 @dataclass(frozen=True)
@@ -205,6 +208,13 @@ def take(source, index, out):
 
 
 @njit(cache=True)
+def scatter(source, index, out):
+    """out[index[k]] = source[k] (a slot's commands or signals into the bank's)."""
+    for k in range(index.shape[0]):
+        out[index[k]] = source[k]
+
+
+@njit(cache=True)
 def nothing():
     """A part with no work at this point of the loop."""
 
@@ -248,7 +258,7 @@ def loop_for(groups: dict[str, list[Call]]) -> object:
     return _LOOPS[key]
 
 
-_GROUP_ORDER = ("control", "sensors", "inputs", "controller", "probes", "post", "before_tick", "late")
+_GROUP_ORDER = ("control", "sensors", "inputs", "controller", "probes", "post", "before_tick", "late", "safety")
 
 
 def _source(groups: dict[str, list[Call]]) -> str:
@@ -267,7 +277,10 @@ def _source(groups: dict[str, list[Call]]) -> str:
             lead = {"inputs": "t, ", "probes": "t, row, ", "late": "tick_t, last_row, "}.get(group, "")
             if call.with_time and not lead:
                 lead = "t, " if group in ("sensors", "controller") else "time[0], "
-            lines.append(f"{names[ref]}({lead}*{arg})")
+            if group == "safety":  # a check's kernel: True when the run must stop
+                lines += [f"if {names[ref]}(*{arg}):", "    return k + 1, 4"]
+            else:
+                lines.append(f"{names[ref]}({lead}*{arg})")
         calls[group] = lines or ["pass"]
 
     def block(group, indent):
@@ -289,15 +302,14 @@ from leg_testbench.compiled import mj_step1, mj_step2, limit_drives
 @njit(cache=True)
 def chunk(mp, dp, n, stop_time, check_every, steps0, time, next_tick, period, frame, hold, cmd, perm,
           signals, rows, cursor, offsets, joint_adr, qpos, free_slot, free_actuator, ctrl, qvel, limited,
-          drive_tables, noise{extra}):
+          drive_tables, noise, warnings, bad, warnings0, python_checks{extra}):
     slot, actuator, dof, peak_torque, peak_power, saturated = drive_tables
     off_cmd, off_sig, off_true, off_probe = offsets[0], offsets[1], offsets[2], offsets[3]
     for k in range(n):
         ticking = time[0] >= next_tick[0] - 1e-9
-        if ticking:
-            for cursor_ in noise:
-                if cursor_[0] >= cursor_[1]:
-                    return k, 1
+        for cursor_ in noise:  # a random stream used up (sensors at ticks, a device at any step)
+            if cursor_[0] >= cursor_[1]:
+                return k, 1
         mj_step1(mp, dp)
 {block("control", 8)}
         tick_t = -1.0
@@ -339,7 +351,16 @@ def chunk(mp, dp, n, stop_time, check_every, steps0, time, next_tick, period, fr
             last_row = rows[cursor[1]]
 {block("late", 12)}
         steps = steps0 + k + 1
-        if time[0] >= stop_time or steps % check_every == 0:
+        if steps % check_every == 0:  # what the runner's check does every ~5 ms, but Python's message
+            total = 0
+            for b in bad:
+                total += warnings[b]
+            if total > warnings0:
+                return k + 1, 3
+{block("safety", 12)}
+            if python_checks:
+                return k + 1, 0
+        if time[0] >= stop_time:
             return k + 1, 0
     return n, 0
 '''
@@ -356,7 +377,41 @@ def _digest(module: str) -> str:
     return _DIGESTS[module]
 
 
-def _load(source: str, key: str):
+def repeat(calls, with_row: np.ndarray | None = None):
+    """A compiled function ``run(n, t)`` that makes ``calls`` n times in one loop, as the compiled loop
+    makes them (what ``bench`` times a tick's parts with, without a Python dispatch per call)."""
+    imports, names, params, lines = [], {}, [], []
+    for call in calls:
+        py = call.fn.py_func
+        ref = (py.__module__, py.__qualname__)
+        if ref not in names:
+            names[ref] = f"f{len(names)}"
+            imports.append(f"from {ref[0]} import {ref[1]} as {names[ref]}")
+        arg = f"a{len(params)}"
+        params.append(arg)
+        lead = "t, " if call.with_time else ""
+        lines.append(f"        {names[ref]}({lead}*{arg})")
+    extra = "".join(f", {p}" for p in params)
+    stamp = " ".join(_digest(mod) for mod in sorted({ref[0] for ref in names} | {__name__}))
+    source = f'''"""Generated by leg_testbench.compiled: calls repeated for bench; do not edit."""
+# kernels: {stamp}
+from numba import njit
+{chr(10).join(imports)}
+
+
+@njit(cache=True)
+def repeat(n, t{extra}):
+    for _ in range(n):
+{chr(10).join(lines) or "        pass"}
+'''
+    key = "r" + hashlib.sha256(source.encode()).hexdigest()[:15]
+    if key not in _LOOPS:
+        _LOOPS[key] = _load(source, key, "repeat")
+    fn, args = _LOOPS[key], tuple(call.args for call in calls)
+    return lambda n, t=0.0: fn(n, t, *args)
+
+
+def _load(source: str, key: str, entry: str = "chunk"):
     name = f"leg_testbench_loop_{key}"
     for folder in (cache_dir(), Path(tempfile.gettempdir()) / f"leg_testbench_loops_{os.getuid()}"):
         try:
@@ -375,7 +430,7 @@ def _load(source: str, key: str):
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
-    return module.chunk
+    return getattr(module, entry)
 
 
 @dataclass(frozen=True)
@@ -405,6 +460,8 @@ class CompiledRun:
         self.next_tick, self.cursor = np.zeros(1), tail[6]
         self.valid_until = math.inf  # the loop hands back to Python once a step ends at or after it
         self.syncs: tuple = ()
+        self.cursors: tuple = ()  # the random streams' cursors, in the order of the refills
+        self.python_checks = True  # a safety check only Python can make: chunks end at every check
 
     def sync(self) -> None:
         """The parts' Python state from their arrays (before Python steps again, and after the run)."""
@@ -413,7 +470,7 @@ class CompiledRun:
 
     def refill(self) -> None:
         """Draw the next block of every random stream whose block is used up."""
-        for cursor, refill in zip(self._tail[-1], self._refills):
+        for cursor, refill in zip(self.cursors, self._refills):
             if cursor[0] >= cursor[1]:
                 refill()
 
@@ -529,6 +586,12 @@ def _build(runner, model, data, post, before_tick) -> CompiledRun:
         for probe, (start, stop) in slots:
             add(group, _calls(probe, "compiled", model, data, start, stop))
     groups["controller"] += controller.calls
+    safety = runner.safety
+    checks = None
+    if safety is not None and getattr(safety, "compiled", None) is not None:
+        checks = safety.compiled(model, data)
+    python_checks = safety is not None and checks is None  # the loop stops at every check for Python's
+    groups["safety"] += checks or ()
     if controller.sync is not None:
         syncs.append(controller.sync)
     perm = np.array([controller.command_names.index(n) for n in runner.command_names], dtype=np.int64)
@@ -541,9 +604,11 @@ def _build(runner, model, data, post, before_tick) -> CompiledRun:
     tail = (values, runner.hold, controller.command, perm, controller.signals, runner._rows,
             np.zeros(2, dtype=np.int64), offsets, runner._joint_qpos.astype(np.int64), data.qpos,
             drives._free_slots.astype(np.int64), drives._free_ids.astype(np.int64), data.ctrl, data.qvel,
-            len(lim) > 0, tables, tuple(cursor for cursor, _ in streams))
+            len(lim) > 0, tables, tuple(cursor for cursor, _ in streams), runner._warnings,
+            np.array(runner._bad_state, dtype=np.int64), int(runner._warnings0), python_checks)
     parts = tuple(call.args for g in _GROUP_ORDER for call in groups[g])
     run = CompiledRun(loop_for(groups), (np.uintp(model._address), np.uintp(data._address)), time_view(data),
                       float(runner._period), tail, parts, tuple(r for _, r in streams))
-    run.valid_until, run.syncs = min(until), tuple(syncs)
+    run.valid_until, run.syncs, run.python_checks = min(until), tuple(syncs), python_checks
+    run.cursors = tuple(cursor for cursor, _ in streams)
     return run

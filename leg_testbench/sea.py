@@ -186,7 +186,7 @@ class SeriesElasticActuators:
         self._loop_state[:] = 0.0
         self.saturated_steps[:] = 0
         self._dt = float(self.period if self.period else model.opt.timestep)
-        self._next = float(data.time)
+        self._next = np.array([float(data.time)])  # the next loop tick [s] (an array: the compiled loop shares it)
         for m in self._mot:
             data.ctrl[m] = 0.0
         # the kernel's tables: indices (link q, rotor q, link dof, rotor dof, reference, motor) and
@@ -196,28 +196,48 @@ class SeriesElasticActuators:
         fig = self.fig
         self._gains = np.array([fig.kp, fig.ki, fig.kd, fig.torque_limit, self._dt])
         self._stiffness = np.array(self._k)
-        self._noise_block = np.zeros((0, len(self._k)))
-        self._noise_next = 0
+        self._noise_block = np.zeros((_NOISE_BLOCK if self.noise > 0 else 0, len(self._k)))  # refilled in place
+        self._noise_cursor = np.zeros(2, dtype=np.int64)  # next row, rows drawn (shared with the compiled loop)
         self._views = (data.qpos, data.qvel, data.ctrl)  # views into this MjData, valid while it lives
 
     def control(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        if data.time < self._next - 1e-12:
+        nxt = self._next
+        if data.time < nxt[0] - 1e-12:
             return  # zero-order hold between loop ticks (ctrl keeps the last motor torque)
-        self._next += self._dt
+        nxt[0] += self._dt
         if not self._use_kernel:
             self._control_reference(data)
             return
         if self.noise > 0:
-            if self._noise_next >= len(self._noise_block):  # the same draws as one per loop tick
-                self._noise_block = self.rng.uniform(-self.noise, self.noise, (_NOISE_BLOCK, len(self._k)))
-                self._noise_next = 0
-            noise = self._noise_block[self._noise_next]
-            self._noise_next += 1
+            cursor = self._noise_cursor
+            if cursor[0] >= cursor[1]:
+                self._refill_noise()
+            noise = self._noise_block[cursor[0]]
+            cursor[0] += 1
         else:
             noise = _NO_NOISE
         qpos, qvel, ctrl = self._views
         _sea_loops(qpos, qvel, ctrl, self._index, self._stiffness, self._gains, noise, self._loop_state,
                    self.saturated_steps)
+
+    def _refill_noise(self) -> None:
+        """The next block of torque-sensor noise, one row per loop tick (the same draws as one per tick)."""
+        self._noise_block[:] = self.rng.uniform(-self.noise, self.noise, self._noise_block.shape)
+        self._noise_cursor[:] = (0, len(self._noise_block))
+
+    def compiled_control(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """:meth:`control` as a compiled-loop part (leg_testbench.compiled)."""
+        if not self._use_kernel:
+            return None
+        from .compiled import Call, Form
+
+        qpos, qvel, ctrl = self._views
+        noisy = self.noise > 0
+        block = self._noise_block if noisy else np.zeros((1, len(self._k)))
+        call = Call(_sea_tick, (self._next, self._dt, qpos, qvel, ctrl, self._index, self._stiffness, self._gains,
+                                block, self._noise_cursor, noisy, _NO_NOISE, self._loop_state, self.saturated_steps),
+                    with_time=True)
+        return Form((call,), ((self._noise_cursor, self._refill_noise),) if noisy else ())
 
     def _control_reference(self, data: mujoco.MjData) -> None:
         """One loop tick in plain Python (what :func:`_sea_loops` computes)."""
@@ -248,6 +268,21 @@ class SeriesElasticActuators:
     def spring_torque(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
         """True spring torque k (q_rotor − q_link) per joint [N m] (noise-free)."""
         return np.array([k * (data.qpos[r] - data.qpos[l]) for k, r, l in zip(self._k, self._rq, self._lq)])
+
+
+@njit(cache=True)
+def _sea_tick(t, next_tick, dt, qpos, qvel, ctrl, index, stiffness, gains, block, cursor, noisy, no_noise, state,
+              saturated):
+    """SeriesElasticActuators.control: at the loop's own ticks, this tick's noise row and :func:`_sea_loops`."""
+    if t < next_tick[0] - 1e-12:
+        return
+    next_tick[0] += dt
+    if noisy:
+        noise = block[cursor[0]]
+        cursor[0] += 1
+    else:
+        noise = no_noise
+    _sea_loops(qpos, qvel, ctrl, index, stiffness, gains, noise, state, saturated)
 
 
 @njit(cache=True)

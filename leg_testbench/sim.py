@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from . import compiled, kernels
 from .actuators import DriveLimits
@@ -141,41 +142,75 @@ def rig_io(rig: Rig, sensors: SensorSuite, inputs: Sequence[SignalInfo], devices
                  constants=rig.constants)
 
 
-def joint_range_check(model: mujoco.MjModel, margin: float) -> SafetyCheck | None:
+class JointRangeCheck:
     """Stop when a limited hinge/slide joint is beyond its range by more than ``margin`` [rad or m]:
     the soft limit gave way, as a limit switch would report on hardware."""
-    joints = [j for j in range(model.njnt) if model.jnt_limited[j] and int(model.jnt_type[j]) in _SCALAR_JOINTS]
-    if not joints:
-        return None
-    adr = np.array([model.jnt_qposadr[j] for j in joints], dtype=np.intp)
-    low = model.jnt_range[joints, 0] - margin
-    high = model.jnt_range[joints, 1] + margin
-    names = [model.joint(j).name for j in joints]
 
-    def check(data: mujoco.MjData) -> str | None:
-        q = data.qpos[adr]
-        outside = (q < low) | (q > high)
+    def __init__(self, model: mujoco.MjModel, joints: Sequence[int], margin: float):
+        self.margin = margin
+        self._adr = np.array([model.jnt_qposadr[j] for j in joints], dtype=np.intp)
+        self._low = model.jnt_range[joints, 0] - margin
+        self._high = model.jnt_range[joints, 1] + margin
+        self._names = [model.joint(j).name for j in joints]
+
+    def __call__(self, data: mujoco.MjData) -> str | None:
+        q = data.qpos[self._adr]
+        outside = (q < self._low) | (q > self._high)
         if outside.any():
             i = int(np.flatnonzero(outside)[0])
-            return f"joint {names[i]!r} at {q[i]:.3f} beyond its range [{low[i] + margin:.3f}, {high[i] - margin:.3f}]"
+            return (f"joint {self._names[i]!r} at {q[i]:.3f} beyond its range "
+                    f"[{self._low[i] + self.margin:.3f}, {self._high[i] - self.margin:.3f}]")
         return None
 
-    return check
+    def compiled(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """The test as a compiled-loop part (True: outside; Python then writes the message)."""
+        return (compiled.Call(_outside_range, (data.qpos, self._adr.astype(np.int64), self._low, self._high)),)
+
+
+@njit(cache=True)
+def _outside_range(qpos, adr, low, high):
+    for i in range(adr.shape[0]):
+        q = qpos[adr[i]]
+        if q < low[i] or q > high[i]:
+            return True
+    return False
+
+
+def joint_range_check(model: mujoco.MjModel, margin: float) -> SafetyCheck | None:
+    """A :class:`JointRangeCheck` over every limited scalar joint, or None without one."""
+    joints = [j for j in range(model.njnt) if model.jnt_limited[j] and int(model.jnt_type[j]) in _SCALAR_JOINTS]
+    return JointRangeCheck(model, joints, margin) if joints else None
+
+
+class CombinedCheck:
+    """Several safety checks; the first reason given wins."""
+
+    def __init__(self, checks):
+        self.checks = tuple(checks)
+
+    def __call__(self, data: mujoco.MjData) -> str | None:
+        for c in self.checks:
+            reason = c(data)
+            if reason:
+                return reason
+        return None
+
+    def compiled(self, model: mujoco.MjModel, data: mujoco.MjData):
+        calls = []
+        for c in self.checks:
+            fn = getattr(c, "compiled", None)
+            part = fn(model, data) if fn is not None else None
+            if part is None:
+                return None
+            calls += part
+        return tuple(calls)
 
 
 def combine_checks(*checks: SafetyCheck | None) -> SafetyCheck | None:
     active = [c for c in checks if c is not None]
     if len(active) <= 1:
         return active[0] if active else None
-
-    def check(data: mujoco.MjData) -> str | None:
-        for c in active:
-            reason = c(data)
-            if reason:
-                return reason
-        return None
-
-    return check
+    return CombinedCheck(active)
 
 
 class Runner:
@@ -343,6 +378,7 @@ class Runner:
         wall0, cpu0 = time.perf_counter(), time.process_time()
         deadline = wall0 + wall_timeout if wall_timeout is not None else None
         self._deadline, self._warnings0, self._wall_timeout = deadline, warnings0, wall_timeout
+        self._bad_state = tuple(int(w) for w in _BAD_STATE)
         # Divergence and safety are checked every ~5 ms of simulated time (at least every step).
         check_every = max(1, int(round(0.005 / model.opt.timestep)))
         progress_every = max(1, steps_total // 100)
@@ -439,12 +475,18 @@ class Runner:
             self.progress(data.time)
 
     def _advance(self, fast: compiled.CompiledRun, data: mujoco.MjData, steps: int, steps_total: int,
-                 check_every: int, progress_every: int) -> tuple[int, ControllerFault | None]:
+                 check_every: int, progress_every: int) -> tuple[int, Exception | None]:
         """Run the compiled loop up to the next point where Python has work: (steps done, counting a
         step a bad command ended, as the Python loop does; that fault).
-        A chunk ends at a check (every ``check_every`` steps), at a recorder sample, when the sensors'
-        noise block is used up, or at a bad command; what follows its last step is :meth:`_after_step`."""
-        n = min(steps_total - steps, check_every - steps % check_every)
+        The loop checks divergence and a compiled safety check itself (every ``check_every`` steps, as
+        Python does); a chunk ends at a recorder sample, a progress step, a Python check (a safety check
+        without a compiled form, the wall clock), a random stream used up, a bad command, a failed check;
+        what follows its last step is :meth:`_after_step`."""
+        n = steps_total - steps
+        if fast.python_checks or self._deadline is not None:  # a Python safety check, the wall clock
+            n = min(n, check_every - steps % check_every)
+        if self.progress is not None:
+            n = min(n, progress_every - steps % progress_every)
         stop_time = min(self.recorder.due_time() if self.recorder is not None else math.inf,
                         fast.valid_until - 1e-12)
         fast.next_tick[0] = self._next_tick
@@ -460,8 +502,12 @@ class Runner:
                 f"controller commanded {self.command_names[i]} = {hold[i]} at t={data.time:.4f} s")
         if why == compiled.NEED_NOISE:
             fast.refill()
-        if k:
-            self._after_step(data, steps + k, check_every, (steps + k) // progress_every > steps // progress_every)
+        if k:  # what follows the chunk's last step (a check the loop found failed raises here, as Python's)
+            try:
+                self._after_step(data, steps + k, check_every,
+                                 (steps + k) // progress_every > steps // progress_every)
+            except SimulationFailed as failure:
+                return steps + k, failure
         return steps + k, None
 
     def _check(self, data: mujoco.MjData, warnings0: int) -> SimulationFailed | None:

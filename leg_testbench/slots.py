@@ -113,20 +113,46 @@ class SlotBank:
         return getattr(self._single.controller, "signal_values", None)
 
     def compiled(self, frame: np.ndarray):
-        """The single slot's compiled form (leg_testbench.compiled) behind the gather of its frame, or
-        None (several slots; a controller without one)."""
-        if self._single is None:
-            return None
-        from .compiled import Call, CompiledController, own_compiled_form, take
+        """The slots' compiled forms (leg_testbench.compiled) behind the gathers of their frames, or None
+        (a slot's controller without one; slots at different periods) or LATER (one is not ready)."""
+        from .compiled import LATER, Call, CompiledController, own_compiled_form, scatter, take
 
-        controller = self._single.controller
-        inner = controller.compiled(self._single.frame.values) if own_compiled_form(controller, "compiled") else None
-        if inner is None:
-            return None
+        inner = []
+        for e in self._entries:
+            form = e.controller.compiled(e.frame.values) if own_compiled_form(e.controller, "compiled") else None
+            if form is None or form is LATER:
+                return form
+            inner.append(form)
+        if self._single is not None:
+            e, form = self._single, inner[0]
+            gather = Call(take, (frame, e.index.astype(np.int64), e.frame.values))
+            return CompiledController((gather,) + tuple(form.calls), form.command_names, form.command, form.signals,
+                                      form.sync)
+        if any(e.every != 1 for e in self._entries):
+            return None  # slots stepping at every n-th tick: Python
+        names = tuple(self._command)
+        command = np.array(list(self._command.values()))
+        signals = np.zeros(sum(len(f.signals) for f in inner))
+        calls, start, syncs = [], 0, []
+        for e, form in zip(self._entries, inner):
+            if set(form.command_names) != set(e.actuators):
+                return None
+            calls.append(Call(take, (frame, e.index.astype(np.int64), e.frame.values)))
+            calls += form.calls
+            where = np.array([names.index(n) for n in form.command_names], dtype=np.int64)
+            calls.append(Call(scatter, (form.command, where, command)))
+            n = len(form.signals)
+            calls.append(Call(scatter, (form.signals, np.arange(start, start + n, dtype=np.int64), signals)))
+            start += n
+            if form.sync is not None:
+                syncs.append(form.sync)
 
-        gather = Call(take, (frame, self._single.index.astype(np.int64), self._single.frame.values))
-        return CompiledController((gather,) + tuple(inner.calls), inner.command_names, inner.command, inner.signals,
-                                  inner.sync)
+        def sync():
+            for fn in syncs:
+                fn()
+            self._command.update(zip(names, command.tolist()))
+
+        return CompiledController(tuple(calls), names, command, signals, sync)
 
     def signals(self) -> Mapping[str, float]:
         if self._single is not None:

@@ -32,6 +32,9 @@ def _run(name, duration, overrides=None, recorder=None):
     # cables, pad sole, Nussbaum laws; the routing change at 0.6 s hands the loop back to Python for its
     # step (the laws' state synced both ways), then compiled again
     ("running-foot-shoe-test", 1.0, {"routing_change_s": 0.6}),
+    # two slots (reflex legs after their start-up PD, held arms), SEA loops with their noise in blocks,
+    # the self-paced belt, the walk probe's velocities, uniform sensor noise; after the rope is unhooked
+    ("coman-walk", 2.0, {"initial_perturbation": 1e-9}),
 ])
 def test_the_compiled_loop_gives_the_python_loops_run_bit_for_bit(name, duration, overrides):
     with kernels.python_loop():
@@ -207,3 +210,46 @@ def test_a_controller_whose_step_a_user_replaced_runs_in_the_python_loop():
     assert not own_compiled_form(patched, "compiled")
     assert not own_compiled_form(Mine.__new__(Mine), "compiled")
     assert own_compiled_form(Faster.__new__(Faster), "compiled")  # its own compiled form, its responsibility
+
+
+@njit(cache=True)
+def _push_tick(frame, command, signals):
+    """Full torque on both joints once the squat's reference knee passes 0.2 rad."""
+    signals[0] = frame[1]
+    push = 500.0 if frame[1] > 0.2 else 0.0
+    command[0], command[1] = push, push
+
+
+class _Pushing(_Diverging):
+    """Drives both joints through their stops (a user controller with a compiled form)."""
+
+    def step(self, t, y):
+        v = float(y.values[self._knee])
+        self._signals[0] = v
+        push = 500.0 if v > 0.2 else 0.0
+        return {"ankle_torque": push, "knee_torque": push}
+
+    def compiled(self, frame):
+        view = np.zeros(2)
+        self._view = view
+        return CompiledController(
+            (Call(_gather_knee, (frame, self._knee, view)), Call(_push_tick, (view, self._command, self._signals))),
+            ("ankle_torque", "knee_torque"), self._command, self._signals)
+
+
+@pytest.mark.parametrize("overrides, status", [({}, "safety_stop"), ({"drive_limits": False}, "safety_stop")])
+def test_a_safety_stop_in_the_compiled_loop_is_the_python_loops(overrides, status):
+    """The joint-range check runs inside the loop at the runner's check steps; the stop, its step and
+    its message are the Python loop's."""
+    def run():
+        p = prepare(get_experiment("int2bot-squat"), overrides, 0, 3.0)
+        return p.runner().__class__(p.rig, _Pushing(), sensors=p.sensors, inputs=p.setup.inputs,
+                                    safety=p.runner().safety).run(3.0, p.setup.initial_qpos)
+
+    with kernels.python_loop():
+        python = run()
+    fast = run()
+    assert (python.loop, fast.loop) == ("python", "compiled")
+    assert python.status == fast.status == status, python.message
+    assert fast.message == python.message and fast.steps == python.steps and fast.sim_time == python.sim_time
+    np.testing.assert_array_equal(fast.trace.values, python.trace.values)

@@ -21,6 +21,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from leg_testbench.controllers.coman_posture import PostureControl
 from leg_testbench.control import ControllerContext, SignalInfo, Slot
@@ -64,6 +65,16 @@ class PostureInput:
 
     def read(self, t: float, data: mujoco.MjData, out: np.ndarray) -> None:
         out[:] = self._values
+
+    def compiled(self, model, data, out: np.ndarray):
+        from leg_testbench.compiled import Call, take
+
+        return (Call(_constant_posture, (self._values, out)),)
+
+
+@njit(cache=True)
+def _constant_posture(t, values, out):
+    out[:] = values
 
 
 STAND_INPUTS = posture_infos(SEA_JOINTS + STIFF_JOINTS, "the standing posture (hip_deg, knee_deg, ankle_deg, "

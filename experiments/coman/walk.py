@@ -55,6 +55,9 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numba import njit
+
+from leg_testbench.compiled import mj_objectVelocity
 
 from leg_testbench.controllers.arm_impedance import STIFFNESS as ARM_STIFFNESS
 from leg_testbench.controllers.coman_reflex import HUMAN_STANCE_THRESHOLD, ComanReflex, coman_scale
@@ -188,6 +191,12 @@ class SuspensionRope:
         f[3:] = np.cross(hook - data.xipos[self.body], force)
         self.tension = t
 
+    def compiled_control(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """:meth:`control` as a compiled-loop part: nothing once unhooked (LATER before: Python)."""
+        from leg_testbench.compiled import LATER
+
+        return () if self._released else LATER
+
 
 class BeltPacer:
     """Self-paced belt: v = max(v0 + k x_waist, v_min), written over the treadmill device's speed command
@@ -204,6 +213,19 @@ class BeltPacer:
 
     def control(self, model, data) -> None:
         data.ctrl[self.act] = -max(self.v0 + self.gain * data.xpos[self.waist, 0], self.v_min)
+
+    def compiled_control(self, model, data):
+        from leg_testbench.compiled import Call
+
+        return (Call(_pace_belt, (data.ctrl, data.xpos, self.act, self.waist, float(self.v0), float(self.gain),
+                                  float(self.v_min))),)
+
+
+@njit(cache=True)
+def _pace_belt(ctrl, xpos, act, waist, v0, gain, v_min):
+    """BeltPacer.control: v = max(v0 + k x_waist, v_min) (max as Python's: the first of equals)."""
+    v = v0 + gain * xpos[waist, 0]
+    ctrl[act] = -(v_min if v_min > v else v)
 
 
 class BumpPlacer:
@@ -422,6 +444,50 @@ class WalkProbe:
         for i, g in enumerate(self.soles):  # the belt top moves at −belt_speed in x
             mujoco.mj_objectVelocity(model, data, geom, g, vel, 0)
             out[11 + i] = float(vel[3]) + belt_speed
+
+    def compiled(self, model: mujoco.MjModel, data: mujoco.MjData, start: int, stop: int):
+        """:meth:`read` as a compiled-loop part, without the active operator (its forces are Python) and
+        once the rope is unhooked (its tension is then 0)."""
+        from leg_testbench.compiled import LATER, Call
+
+        if self.operator is not None:
+            return None
+        if self.rope is not None and not self.rope._released:
+            return LATER
+        belt = next(iter(self.tm.belts.values()))
+        ints = np.array([self.waist, *self.feet, belt.dadr, belt.qadr, belt.index, *self.soles,
+                         int(mujoco.mjtObj.mjOBJ_GEOM)], dtype=np.int64)
+        return (Call(_walk_probe, (start, np.uintp(model._address), np.uintp(data._address), ints, data.xpos,
+                                   data.xmat, data.qpos, data.qvel, self.tm.offsets, self.sea.motor_torque,
+                                   np.array(self._rotor_dofs, dtype=np.int64), np.uintp(self._vel.ctypes.data),
+                                   self._vel)),)
+
+
+@njit(cache=True)
+def _walk_probe(t, row, start, mp, dp, ints, xpos, xmat, qpos, qvel, offsets, motor_torque, rotor_dofs, vel_address,
+                vel):
+    """WalkProbe.read without operator and rope: the same operations in the same order."""
+    waist, l_foot, r_foot, belt_dof, belt_qadr, belt_index, l_sole, r_sole, geom = (
+        ints[0], ints[1], ints[2], ints[3], ints[4], ints[5], ints[6], ints[7], ints[8])
+    out = row[start:]
+    out[0], out[1] = xpos[waist, 0], xpos[waist, 2]
+    out[2] = math.atan2(-xmat[waist, 6], xmat[waist, 0])
+    belt_speed = -qvel[belt_dof]
+    out[3] = belt_speed
+    out[4] = -(qpos[belt_qadr] + offsets[belt_index])
+    power = 0.0
+    for k in range(rotor_dofs.shape[0]):
+        p = motor_torque[k] * qvel[rotor_dofs[k]]
+        if p > 0.0:
+            power += p
+    out[5] = power
+    out[6] = 0.0
+    out[7] = math.atan2(-xmat[l_foot, 6], xmat[l_foot, 0])
+    out[8] = math.atan2(-xmat[r_foot, 6], xmat[r_foot, 0])
+    out[9] = out[10] = 0.0
+    for i in range(2):
+        mj_objectVelocity(mp, dp, geom, l_sole if i == 0 else r_sole, vel_address, 0)
+        out[11 + i] = vel[3] + belt_speed
 
 
 def flat_foot_slip(t: np.ndarray, tr, window: np.ndarray, load: float) -> float:
