@@ -11,7 +11,9 @@
 - ``controller_vs_bare`` = bare / controller (1.0 would be free control);
 - ``recording_us_per_step`` and ``recording_vs_none`` = runner without / with both recorders at 100 Hz;
 - ``realtime_factor``: simulated / wall time of the bench experiment with recording, as a user runs it;
-- where the time goes per control tick: ``sensors_us_per_tick``, ``controller_us_per_tick``;
+- where the time goes per control tick: ``sensors_us_per_tick``, ``controller_us_per_tick`` (with
+  ``compiled_loop`` 1, the compiled loop's own sensor and controller kernels, repeated in one compiled
+  loop at a run's end state; else the Python read and ``step``);
 - ``evaluations_per_hour_per_core``: one evaluation of the rig's campaign experiment (the one with a
   cost metric, at its default duration, as ``optimize`` runs it) after a warm-up, as evaluations an
   hour on one core; absent when the rig has no campaign experiment.
@@ -163,41 +165,66 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3,
             recorder = Recorder(Path(tmp), rerun=True, mcap=True) if record else None
             result = p.runner(recorder).run(duration, p.setup.initial_qpos)
             status.append(result.status)
+            loops.append(result.loop)
             return result.cpu_time / max(result.steps, 1)
 
     status: list[str] = []
+    loops: list[str] = []
     # The best of each loop, then their difference: the best of the differences would pick the
     # repeat whose writes-only loop happened to run slow, down to a negative physics time.
     (replay_s, bare_spread), (writes_s, _), (control_s, control_spread), (record_s, record_spread) = \
         _interleaved_best([lambda: replay(True), lambda: replay(False), lambda: with_controller(False),
                            lambda: with_controller(True)], repeats)
     bare_s = replay_s - writes_s
+    compiled_loop = bool(loops) and all(loop == "compiled" for loop in loops)
     if not bare_s > 0:
         raise RuntimeError(f"bench: the physics timed {bare_s * 1e6:.2f} µs a step ({replay_s * 1e6:.2f} µs "
                            f"with the replay's writes, {writes_s * 1e6:.2f} µs without); the machine is too "
                            f"busy to time {rig_name}")
 
-    # Where the time goes, per control tick, on a state mid-squat.
+    # Where the time goes, per control tick. With the compiled loop: its sensor and controller kernels,
+    # called as the loop calls them, at the end state of a run (where every part has its compiled form).
     runner = prepared.runner()
-    runner.rig.reset(prepared.setup.initial_qpos)
-    runner.controller.reset(runner.io)
-    runner.sensors.reset(runner.rig.data)
     ticks = int(round(duration / prepared.controller.period))
-    frame = runner.frame
-    sensor_values = frame.values[:len(runner.sensors.names)]  # the protocol inputs follow the sensors
+    groups = None
+    if compiled_loop:
+        p = prepare(experiment, overrides, seed=0, duration=duration)
+        runner = p.runner()
+        runner.run(duration, p.setup.initial_qpos)
+        groups = runner.compiled_parts()
+    if groups is not None:
+        sense, decide = compiled.repeat(groups["sensors"]), compiled.repeat(groups["controller"])
+        sense(1)
+        decide(1)
 
-    def sensing() -> float:
-        t0 = _clock()
-        for _ in range(ticks):
-            runner.sensors.read(runner.rig.data, sensor_values)
-        return _clock() - t0
+        def sensing() -> float:
+            t0 = _clock()
+            sense(ticks)
+            return _clock() - t0
 
-    def control() -> float:
-        step = runner.controller.step
-        t0 = _clock()
-        for k in range(ticks):
-            step(k * 1e-3, frame)
-        return _clock() - t0
+        def control() -> float:
+            t0 = _clock()
+            decide(ticks, runner.rig.data.time)
+            return _clock() - t0
+    else:
+        runner.rig.reset(prepared.setup.initial_qpos)
+        runner.controller.reset(runner.io)
+        runner.sensors.reset(runner.rig.data)
+        frame = runner.frame
+        sensor_values = frame.values[:len(runner.sensors.names)]  # the protocol inputs follow the sensors
+
+        def sensing() -> float:
+            t0 = _clock()
+            for _ in range(ticks):
+                runner.sensors.read(runner.rig.data, sensor_values)
+            return _clock() - t0
+
+        def control() -> float:
+            step = runner.controller.step
+            t0 = _clock()
+            for k in range(ticks):
+                step(k * 1e-3, frame)
+            return _clock() - t0
 
     sensors_s, _ = _best(sensing, repeats)
     controller_s, _ = _best(control, repeats)
@@ -217,6 +244,7 @@ def bench_rig(rig_name: str, duration: float | None = None, repeats: int = 3,
         "sensors_us_per_tick": sensors_s / ticks * us,
         "controller_us_per_tick": controller_s / ticks * us,
         "physics_steps_per_tick": float(np.round(prepared.controller.period / model.opt.timestep)),
+        "compiled_loop": float(compiled_loop),  # 1: the run went on in the compiled loop (tick parts: its kernels)
     }
     if evaluations:
         rate = evaluations_per_hour(rig_name)

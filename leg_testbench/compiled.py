@@ -611,4 +611,5 @@ def _build(runner, model, data, post, before_tick) -> CompiledRun:
                       float(runner._period), tail, parts, tuple(r for _, r in streams))
     run.valid_until, run.syncs, run.python_checks = min(until), tuple(syncs), python_checks
     run.cursors = tuple(cursor for cursor, _ in streams)
+    run.groups = groups
     return run

@@ -459,6 +459,16 @@ class Runner:
         return RunResult(status, message, float(data.time), wall, steps, trace, saturation, cpu, signum,
                          "compiled" if self._fast_used else "python")
 
+    def compiled_parts(self) -> dict | None:
+        """After a run: the compiled loop's calls by group (``sensors``, ``controller``, ...) at the
+        run's end state, or None where that state has no compiled loop (bench times the parts)."""
+        model, data = self.rig.model, self.rig.data
+        stepped = [d for d in self.devices if hasattr(d, "post_step")]
+        before_tick = [d for d in stepped if getattr(d, "post_step_before_tick", False)]
+        post = [d for d in stepped if d not in before_tick]
+        fast, _ = compiled.build(self, model, data, post, before_tick)
+        return fast.groups if fast is not None else None
+
     def _after_step(self, data: mujoco.MjData, steps: int, check_every: int, progress_due: bool) -> None:
         """What follows a physics step: the recorder's sample, the checks, the progress bar."""
         recorder = self.recorder
