@@ -33,7 +33,8 @@ from scipy.spatial.transform import Rotation
 
 from leg_testbench.controllers.reflex_geyer_herr import K_SMAX, K_SMIN, SIDES, TA, GeyerHerrController, GHReflexParams, reflex_step
 from leg_testbench.muscles import gh_leg_muscles, scale_factors, scale_hill
-from leg_testbench.muscles.gh import gh_control_step
+from leg_testbench.muscles.gh import gh_control_step, mtu_geometry
+from leg_testbench.muscles.params import P_LSLACK
 from leg_testbench.muscles.scaling import ScaleFactors
 
 HUMAN_LEG_LENGTH, HUMAN_MASS = 1.0, 80.0  # GH2010 (reference geyer_herr_2010.md §4.1)
@@ -177,6 +178,23 @@ class ComanReflex:
         self.metabolic_power = umberger_power(m.P, m.C, self._lce_prev, m.lce, m.act, r.stim, m.force, law.period,
                                               FAST_TWITCH_PCT, self._muscle_mass)
         return self.cmd
+
+
+@njit(cache=True)
+def coman_start(q, G, P, lmtu, arms, lce, act, force, torque, buf, state, stim, signals, stim_min):
+    """ComanReflex.reset at the first contact: the muscles at the COMAN angles q (GH order) with their
+    tendons slack and activation 0.01, the reflex history cleared (GHMuscles.reset, GeyerHerrReflex.reset)."""
+    angles = OFFSET + SIGN * q
+    mtu_geometry(G, P, angles, lmtu, arms)
+    for m in range(lce.shape[0]):
+        lce[m] = lmtu[m] - P[m, P_LSLACK]
+    act[:] = 0.01
+    force[:] = 0.0
+    torque[:] = 0.0
+    buf[:] = 0.0
+    state[:] = 0.0
+    stim[:] = stim_min
+    signals[:] = 0.0
 
 
 @njit(cache=True)

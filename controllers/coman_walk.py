@@ -23,7 +23,7 @@ from numba import njit
 
 from leg_testbench.controllers.arm_impedance import ArmImpedance
 from leg_testbench.controllers.coman_posture import JointPD
-from leg_testbench.controllers.coman_reflex import FAST_TWITCH_PCT, ComanReflex, coman_step
+from leg_testbench.controllers.coman_reflex import FAST_TWITCH_PCT, ComanReflex, coman_start, coman_step
 
 # ComanReflex joint order: (l_ankle, l_knee, l_hip, r_ankle, r_knee, r_hip)
 GH_ORDER = ("LAnkSag", "LKneeSag", "LHipSag", "RAnkSag", "RKneeSag", "RHipSag")
@@ -122,44 +122,80 @@ class ComanLegs:
                 "stim_l_TA": stim[1], "stim_r_TA": stim[8]}
 
     def compiled(self, frame: np.ndarray):
-        """The tick as a compiled-loop part (leg_testbench.compiled), once the reflexes run (LATER during
-        the start-up PD)."""
-        from leg_testbench.compiled import LATER, Call, CompiledController
+        """The tick as a compiled-loop part (leg_testbench.compiled): the start-up PD, the first contact's
+        start of the reflexes, then the reflexes."""
+        from leg_testbench.compiled import Call, CompiledController
 
-        if not self.active:
-            return LATER
         law, reflex, muscles = self.law.law, self.law.law.reflex, self.law.law.muscles
         names = tuple(self._cmd)
         command = np.array(list(self._cmd.values()))
         slots = np.array([names.index(k) for k in self._cmd_keys], dtype=np.int64)  # where the 6 torques go
         self._metabolic = np.array([self.law.metabolic_power])
+        self._active = np.array([float(self.active)])
         self._signal_array = np.zeros(6)
-        v = np.zeros(len(self._used))
-        c = self.law
-        calls = (Call(coman_step, (frame, self._used.astype(np.int64), v, self._layout_used, law.stance_threshold,
-                                   law.load_weight, c.phi, law.x, reflex.K, reflex.fmax, reflex.delays, reflex.buf,
-                                   reflex.state, reflex.alpha, reflex.stim, reflex.signals, muscles.P, muscles.C,
-                                   muscles.G, muscles.lce, muscles.act, law.period / law.substeps, law.substeps,
-                                   muscles.force, muscles.lmtu, muscles.arms, muscles.torque, c.cmd, c.r_rel, c.k_ta,
-                                   c.phi_ta_th, c.soft, c._lce_prev, law.period, FAST_TWITCH_PCT, c._muscle_mass,
-                                   self._metabolic)),
-                 Call(_legs_out, (c.cmd, slots, command, reflex.signals, reflex.stim, self._metabolic,
+        v, q = np.zeros(len(self._used)), np.zeros(6)
+        c, pd = self.law, self.pd
+        index = np.array([*self._ifz, *self._iq, *self._iref, *self._iv], dtype=np.int64)
+        pd_law = np.array([float(pd.kp), float(pd.kd), pd.limit])
+        calls = (Call(_legs_start_or_pd, (frame, self._active, index, law.stance_threshold, pd_law, q, c.cmd,
+                                          muscles.G, muscles.P, muscles.lmtu, muscles.arms, muscles.lce, muscles.act,
+                                          muscles.force, muscles.torque, reflex.buf, reflex.state, reflex.stim,
+                                          reflex.signals, float(reflex.params.stim_min))),
+                 Call(_legs_reflexes, (self._active, frame, self._used.astype(np.int64), v, self._layout_used,
+                                       law.stance_threshold, law.load_weight, c.phi, law.x, reflex.K, reflex.fmax,
+                                       reflex.delays, reflex.buf, reflex.state, reflex.alpha, reflex.stim,
+                                       reflex.signals, muscles.P, muscles.C, muscles.G, muscles.lce, muscles.act,
+                                       law.period / law.substeps, law.substeps, muscles.force, muscles.lmtu,
+                                       muscles.arms, muscles.torque, c.cmd, c.r_rel, c.k_ta, c.phi_ta_th, c.soft,
+                                       c._lce_prev, law.period, FAST_TWITCH_PCT, c._muscle_mass, self._metabolic)),
+                 Call(_legs_out, (c.cmd, slots, command, reflex.signals, reflex.stim, self._metabolic, self._active,
                                   self._signal_array)))
         return CompiledController(calls, names, command, self._signal_array, sync=self._sync)
 
     def _sync(self) -> None:
+        self.active = bool(self._active[0])
         self.law.metabolic_power = float(self._metabolic[0])
         self._cmd.update(zip(self._cmd_keys, self.law.cmd.tolist()))
 
 
 @njit(cache=True)
-def _legs_out(tau, slots, command, reflex_signals, stim, metabolic, signals):
+def _legs_start_or_pd(frame, active, index, threshold, pd, q, tau, G, P, lmtu, arms, lce, act, force, torque, buf,
+                      state, stim, signals, stim_min):
+    """ComanLegs.step before the reflexes run: the first contact (a foot's F/T fz above the threshold)
+    starts them; until then the joint PD on the start posture (JointPD.torque, GH order)."""
+    if active[0] != 0.0:
+        return
+    fz = max(frame[index[0]], frame[index[1]])
+    if fz > threshold:
+        for j in range(6):
+            q[j] = frame[index[2 + j]]
+        coman_start(q, G, P, lmtu, arms, lce, act, force, torque, buf, state, stim, signals, stim_min)
+        active[0] = 1.0
+        return
+    kp, kd, limit = pd[0], pd[1], pd[2]
+    for j in range(6):
+        x = kp * (frame[index[8 + j]] - frame[index[2 + j]]) - kd * frame[index[14 + j]]
+        tau[j] = -limit if x < -limit else (limit if x > limit else x)
+
+
+@njit(cache=True)
+def _legs_reflexes(active, frame, used, v, layout, thr, w, phi, x, K, fmax, delays, buf, state, alpha, stim, signals,
+                   P, C, G, lce, act, dt, nsub, force, lmtu, arms, torque, cmd, r_rel, k_ta, phi_ta_th, soft, lce_prev,
+                   period, ft, mass, metabolic):
+    if active[0] != 0.0:
+        coman_step(frame, used, v, layout, thr, w, phi, x, K, fmax, delays, buf, state, alpha, stim, signals, P, C, G,
+                   lce, act, dt, nsub, force, lmtu, arms, torque, cmd, r_rel, k_ta, phi_ta_th, soft, lce_prev, period,
+                   ft, mass, metabolic)
+
+
+@njit(cache=True)
+def _legs_out(tau, slots, command, reflex_signals, stim, metabolic, active, signals):
     """ComanLegs' command (the 6 torque references into their places) and signals in key order."""
     for k in range(slots.shape[0]):
         command[slots[k]] = tau[k]
-    signals[0] = 1.0
+    signals[0] = active[0]
     signals[1], signals[2] = reflex_signals[0], reflex_signals[1]
-    signals[3] = metabolic[0]
+    signals[3] = metabolic[0] if active[0] != 0.0 else 0.0
     signals[4], signals[5] = stim[1], stim[8]
 
 

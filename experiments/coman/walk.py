@@ -57,6 +57,7 @@ import mujoco
 import numpy as np
 from numba import njit
 
+from leg_testbench import kernels
 from leg_testbench.compiled import mj_objectVelocity
 
 from leg_testbench.controllers.arm_impedance import STIFFNESS as ARM_STIFFNESS
@@ -157,31 +158,42 @@ class SuspensionRope:
         self.weight = float(rig.model.body_subtreemass[rig.body_id("Waist")] * 9.81)
         self.k, self.c, self.length, self.offset, self.speed = stiffness, damping, length, hook_offset, lower_speed
         self.release_time = release_depth / lower_speed  # the hook is unhooked once lowered this far
-        self.tension = 0.0
+        self._state = np.zeros(2)  # tension [N], unhooked (1.0): one array, shared with the compiled loop
+
+    tension = property(lambda self: float(self._state[0]))
+    _released = property(lambda self: bool(self._state[1]))
 
     def reset(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         mujoco.mj_kinematics(model, data)
         hook = self._hook(data)
         self.x0, self.z0 = float(hook[0]), float(hook[2]) + self.weight / self.k  # taut, carrying the weight
-        self.tension = 0.0
-        self._released = False
+        self._state[:] = 0.0
+        self._vel = np.zeros(6)
 
     def _hook(self, data: mujoco.MjData) -> np.ndarray:
         return data.xpos[self.body] + data.xmat[self.body].reshape(3, 3) @ np.array([0.0, 0.0, self.offset])
 
+    def _args(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple:
+        settings = np.array([self.release_time, self.z0, self.x0, self.speed, self.k, self.c, self.length,
+                             self.offset])
+        return (np.uintp(model._address), np.uintp(data._address), self.body, settings, self._state, data.xpos,
+                data.xmat, data.xipos, data.xfrc_applied, np.uintp(self._vel.ctypes.data), self._vel)
+
     def control(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        if kernels.enabled():
+            _rope(data.time, *self._args(model, data))
+            return
         if data.time > self.release_time:  # unhooked for good: zero the force once, then nothing
             if not self._released:
                 data.xfrc_applied[self.body] = 0.0
-                self.tension = 0.0
-                self._released = True
+                self._state[:] = (0.0, 1.0)
             return
         hook = self._hook(data)
         stretch = self.z0 - self.speed * data.time - hook[2]
         f = data.xfrc_applied[self.body]
         if stretch <= 0.0:
             f[:] = 0.0
-            self.tension = 0.0
+            self._state[0] = 0.0
             return
         vel = np.zeros(6)
         mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, self.body, vel, 0)
@@ -189,13 +201,48 @@ class SuspensionRope:
         force = np.array([t * (self.x0 - hook[0]) / self.length, 0.0, t])
         f[:3] = force
         f[3:] = np.cross(hook - data.xipos[self.body], force)
-        self.tension = t
+        self._state[0] = t
 
     def compiled_control(self, model: mujoco.MjModel, data: mujoco.MjData):
-        """:meth:`control` as a compiled-loop part: nothing once unhooked (LATER before: Python)."""
-        from leg_testbench.compiled import LATER
+        """:meth:`control` as a compiled-loop part."""
+        from leg_testbench.compiled import Call
 
-        return () if self._released else LATER
+        return (Call(_rope, self._args(model, data), with_time=True),)
+
+
+_OBJ_BODY = int(mujoco.mjtObj.mjOBJ_BODY)
+
+
+@njit(cache=True)
+def _rope(t, mp, dp, body, settings, state, xpos, xmat, xipos, xfrc, vel_address, vel):
+    """SuspensionRope.control in scalars: the hook a = p + R (0, 0, offset) (= R's third column times the
+    offset, as the matrix product gives it), the one-sided spring-damper, its pull and moment a x F."""
+    release, z0, x0, speed, k, c, length, offset = (settings[0], settings[1], settings[2], settings[3], settings[4],
+                                                    settings[5], settings[6], settings[7])
+    if t > release:
+        if state[1] == 0.0:
+            xfrc[body, :] = 0.0
+            state[0], state[1] = 0.0, 1.0
+        return
+    hx = xpos[body, 0] + xmat[body, 2] * offset
+    hy = xpos[body, 1] + xmat[body, 5] * offset
+    hz = xpos[body, 2] + xmat[body, 8] * offset
+    stretch = z0 - speed * t - hz
+    if stretch <= 0.0:
+        xfrc[body, :] = 0.0
+        state[0] = 0.0
+        return
+    mj_objectVelocity(mp, dp, _OBJ_BODY, body, vel_address, 0)
+    tension = k * stretch - c * vel[5]
+    if 0.0 > tension:
+        tension = 0.0
+    fx, fz = tension * (x0 - hx) / length, tension
+    rx, ry, rz = hx - xipos[body, 0], hy - xipos[body, 1], hz - xipos[body, 2]
+    xfrc[body, 0], xfrc[body, 1], xfrc[body, 2] = fx, 0.0, fz
+    xfrc[body, 3] = ry * fz - rz * 0.0  # np.cross(r, F), F = (fx, 0, fz)
+    xfrc[body, 4] = rz * fx - rx * fz
+    xfrc[body, 5] = rx * 0.0 - ry * fx
+    state[0] = tension
 
 
 class BeltPacer:
@@ -446,27 +493,25 @@ class WalkProbe:
             out[11 + i] = float(vel[3]) + belt_speed
 
     def compiled(self, model: mujoco.MjModel, data: mujoco.MjData, start: int, stop: int):
-        """:meth:`read` as a compiled-loop part, without the active operator (its forces are Python) and
-        once the rope is unhooked (its tension is then 0)."""
-        from leg_testbench.compiled import LATER, Call
+        """:meth:`read` as a compiled-loop part, without the active operator (its forces are Python)."""
+        from leg_testbench.compiled import Call
 
         if self.operator is not None:
             return None
-        if self.rope is not None and not self.rope._released:
-            return LATER
         belt = next(iter(self.tm.belts.values()))
+        rope = self.rope._state if self.rope is not None else np.zeros(2)
         ints = np.array([self.waist, *self.feet, belt.dadr, belt.qadr, belt.index, *self.soles,
                          int(mujoco.mjtObj.mjOBJ_GEOM)], dtype=np.int64)
         return (Call(_walk_probe, (start, np.uintp(model._address), np.uintp(data._address), ints, data.xpos,
                                    data.xmat, data.qpos, data.qvel, self.tm.offsets, self.sea.motor_torque,
                                    np.array(self._rotor_dofs, dtype=np.int64), np.uintp(self._vel.ctypes.data),
-                                   self._vel)),)
+                                   self._vel, rope)),)
 
 
 @njit(cache=True)
 def _walk_probe(t, row, start, mp, dp, ints, xpos, xmat, qpos, qvel, offsets, motor_torque, rotor_dofs, vel_address,
-                vel):
-    """WalkProbe.read without operator and rope: the same operations in the same order."""
+                vel, rope):
+    """WalkProbe.read without the active operator: the same operations in the same order."""
     waist, l_foot, r_foot, belt_dof, belt_qadr, belt_index, l_sole, r_sole, geom = (
         ints[0], ints[1], ints[2], ints[3], ints[4], ints[5], ints[6], ints[7], ints[8])
     out = row[start:]
@@ -481,7 +526,7 @@ def _walk_probe(t, row, start, mp, dp, ints, xpos, xmat, qpos, qvel, offsets, mo
         if p > 0.0:
             power += p
     out[5] = power
-    out[6] = 0.0
+    out[6] = rope[0]
     out[7] = math.atan2(-xmat[l_foot, 6], xmat[l_foot, 0])
     out[8] = math.atan2(-xmat[r_foot, 6], xmat[r_foot, 0])
     out[9] = out[10] = 0.0
@@ -524,6 +569,17 @@ class FallCheck:
         if reason is not None and self.fell_at is None:
             self.fell_at = float(data.time)
         return reason
+
+    def compiled(self, model: mujoco.MjModel, data: mujoco.MjData):
+        """The test as a compiled-loop part (True: fallen; the runner then calls this check for the reason)."""
+        from leg_testbench.compiled import Call
+
+        return (Call(_fallen, (data.xpos, data.xmat, self.waist, FALL_HEIGHT, BELT_HALF_LENGTH)),)
+
+
+@njit(cache=True)
+def _fallen(xpos, xmat, waist, fall_height, half_length):
+    return xpos[waist, 2] < fall_height or xmat[waist, 8] < 0.5 or abs(xpos[waist, 0]) > half_length
 
 
 def fell_at(result: RunResult) -> float | None:
