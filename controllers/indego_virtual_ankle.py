@@ -14,10 +14,12 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
+from numba import njit
 
 from leg_testbench.control import RigIO
 from leg_testbench.controllers.vmr import seed_arm_referenced_muscles
 from leg_testbench.muscles import VMRMuscles
+from leg_testbench.muscles.vmr import _vmr_period, muscle_lengths
 
 KNEE_NEUTRAL = math.radians(45.0)  # exo knee flexion that is the virtual ankle's 0° (estimate)
 VMR_HIP, VMR_KNEE = 0.0, math.radians(45.0)  # the virtual leg's hip and knee (seed §5.1)
@@ -66,3 +68,39 @@ class IndegoVirtualAnkle:
 
     def signals(self) -> Mapping[str, float]:
         return self._sig
+
+    def compiled(self, frame: np.ndarray):
+        """The tick as a compiled-loop part (leg_testbench.compiled), once the muscles started (the first tick)."""
+        if not self._started:
+            return None
+        from leg_testbench.compiled import Call, CompiledController
+
+        m = self.muscles
+        self._command_array = np.array([0.0, self._cmd["exo_knee"]])
+        self._signal_array = np.zeros(len(self._sig))
+        call = Call(_virtual_ankle_tick, (frame, np.array(self._idx, dtype=np.int64), self.q, self.u, m.L0, m.d, m.lm,
+                                          m.V, self.period / self.substeps, self.substeps, m.state, m._lm_prev,
+                                          m._u_prev, m.force, m.torque, self.scale, self.motor_on,
+                                          self._command_array, self._signal_array))
+        return CompiledController((call,), ACTUATORS, self._command_array, self._signal_array, sync=self._sync)
+
+    def _sync(self) -> None:
+        self._cmd["exo_knee"] = float(self._command_array[1])
+        self._sig.update(zip(tuple(self._sig), self._signal_array.tolist()))
+
+
+@njit(cache=True)
+def _virtual_ankle_tick(frame, idx, q, u, L0, d, lm, V, h, nsub, state, lm_prev, u_prev, force, torque, scale, motor_on,
+                        command, signals):
+    """IndegoVirtualAnkle.step after its first tick: the same operations (VMRMuscles.step)."""
+    knee, u_pf, u_df = frame[idx[0]], frame[idx[1]], frame[idx[2]]
+    q[2] = knee - KNEE_NEUTRAL
+    u[0], u[1], u[2] = u_pf, u_df, u_pf
+    muscle_lengths(L0, d, q, lm)
+    _vmr_period(V, h, nsub, state, lm_prev, lm, u_prev, u, force, d, torque)
+    lm_prev[:] = lm
+    u_prev[:] = u
+    tau = torque[2] * scale
+    command[1] = tau if motor_on else 0.0
+    signals[0], signals[1], signals[2], signals[3] = tau, q[2], u_pf, u_df
+    signals[4], signals[5], signals[6] = force[0], force[1], force[2]

@@ -35,6 +35,9 @@ def _run(name, duration, overrides=None, recorder=None):
     # two slots (reflex legs after their start-up PD, held arms), SEA loops with their noise in blocks,
     # the self-paced belt, the walk probe's velocities, uniform sensor noise; after the rope is unhooked
     ("coman-walk", 2.0, {"initial_perturbation": 1e-9}),
+    # the dynamometer on the protocol's timeline (the sawtooth: scipy's triangle, replicated), the virtual
+    # ankle's VMR muscles, a noisy sensor
+    ("indego-biodex", 8.0, {"tests": "sawtooth,isokinetic"}),
 ])
 def test_the_compiled_loop_gives_the_python_loops_run_bit_for_bit(name, duration, overrides):
     with kernels.python_loop():

@@ -55,6 +55,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 from scipy import signal
 
 from leg_testbench.control import SignalInfo, Slot
@@ -86,21 +87,74 @@ class Segment:
     u_df: Callable[[float], float]
 
 
-def _const(v: float) -> Callable[[float], float]:
-    return lambda s: v
+# The protocol's waveforms as small callables that also say what they are (kind, parameters), so the
+# compiled loop evaluates them with the same operations (_wave): s is a segment's local time.
+CONST, WINDOW, PULSES, RAMP, COSINE, SAWTOOTH = range(6)
 
 
-def _window(on: float, off: float) -> Callable[[float], float]:
-    return lambda s: 1.0 if on <= s < off else 0.0
+@dataclass(frozen=True)
+class _Wave:
+    kind: int
+    p: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    def __call__(self, s: float) -> float:
+        a, b, c, d = self.p
+        if self.kind == CONST:
+            return a
+        if self.kind == WINDOW:  # 1 on [a, b)
+            return 1.0 if a <= s < b else 0.0
+        if self.kind == PULSES:  # a pulses of b on, c off
+            return 1.0 if (s % (b + c)) < b and s < a * (b + c) else 0.0
+        if self.kind == RAMP:  # from a to b at speed c from d on
+            t_move = abs(b - a) / c
+            return a if s < d else (b if s >= d + t_move else a + (b - a) * (s - d) / t_move)
+        if self.kind == COSINE:  # 0.5 (1 + a cos 2πs)
+            return 0.5 * (1 + a * math.cos(2 * math.pi * s)) if a > 0 else 0.5 * (1 - math.cos(2 * math.pi * s))
+        # SAWTOOTH: a + b sawtooth(2π max(s - c, 0), 0.5) (scipy.signal's triangle)
+        return a + b * float(signal.sawtooth(2 * math.pi * max(s - c, 0.0), 0.5))
+
+    def row(self) -> list[float]:
+        return [float(self.kind), *self.p]
 
 
-def _pulses(n: int, on: float = 1.0, off: float = 1.0) -> Callable[[float], float]:
-    return lambda s: 1.0 if (s % (on + off)) < on and s < n * (on + off) else 0.0
+def _const(v: float) -> _Wave:
+    return _Wave(CONST, (v, 0.0, 0.0, 0.0))
 
 
-def _ramp(a0: float, a1: float, speed: float, start: float) -> Callable[[float], float]:
-    t_move = abs(a1 - a0) / speed
-    return lambda s: a0 if s < start else (a1 if s >= start + t_move else a0 + (a1 - a0) * (s - start) / t_move)
+def _window(on: float, off: float) -> _Wave:
+    return _Wave(WINDOW, (on, off, 0.0, 0.0))
+
+
+def _pulses(n: int, on: float = 1.0, off: float = 1.0) -> _Wave:
+    return _Wave(PULSES, (float(n), on, off, 0.0))
+
+
+def _ramp(a0: float, a1: float, speed: float, start: float) -> _Wave:
+    return _Wave(RAMP, (a0, a1, speed, start))
+
+
+@njit(cache=True)
+def _wave(row, s):
+    """_Wave.__call__ for a table row (kind, a, b, c, d): the same operations."""
+    kind, a, b, c, d = row[0], row[1], row[2], row[3], row[4]
+    if kind == CONST:
+        return a
+    if kind == WINDOW:
+        return 1.0 if a <= s < b else 0.0
+    if kind == PULSES:
+        return 1.0 if (s % (b + c)) < b and s < a * (b + c) else 0.0
+    if kind == RAMP:
+        t_move = abs(b - a) / c
+        return a if s < d else (b if s >= d + t_move else a + (b - a) * (s - d) / t_move)
+    if kind == COSINE:
+        return 0.5 * (1 + a * math.cos(2 * math.pi * s)) if a > 0 else 0.5 * (1 - math.cos(2 * math.pi * s))
+    t = 2 * math.pi * max(s - c, 0.0)  # scipy.signal.sawtooth(t, 0.5) for t >= 0: its mod, its two branches
+    tmod = np.fmod(t, 2 * math.pi)
+    if tmod == 0.0:
+        tmod = 0.0
+    w = 0.5
+    y = tmod / (math.pi * w) - 1 if tmod < w * 2 * math.pi else (math.pi * (w + 1) - tmod) / (math.pi * (1 - w))
+    return a + b * y
 
 
 def protocol(tests: tuple[str, ...], angles_deg: tuple[float, ...], slow_speed: float) -> list[Segment]:
@@ -116,12 +170,12 @@ def protocol(tests: tuple[str, ...], angles_deg: tuple[float, ...], slow_speed: 
         elif test == "max_pf":
             segs.append(Segment("max_pf", 10.0, _const(math.radians(-25.0)), _pulses(5), zero))
         elif test == "sine":
-            segs.append(Segment("sine", 5.0, _const(0.0), lambda s: 0.5 * (1 - math.cos(2 * math.pi * s)),
-                                lambda s: 0.5 * (1 + math.cos(2 * math.pi * s))))
+            segs.append(Segment("sine", 5.0, _const(0.0), _Wave(COSINE, (-1.0, 0.0, 0.0, 0.0)),
+                                _Wave(COSINE, (1.0, 0.0, 0.0, 0.0))))
         elif test == "sawtooth":
             mid, amp = 0.5 * (DF_LIMIT + PF_LIMIT), 0.5 * (DF_LIMIT - PF_LIMIT)
             # sawtooth(2π s, 0.5) starts at -1: the ankle starts at 30° PF; 0.3 s hold first
-            saw = lambda s: mid + amp * float(signal.sawtooth(2 * math.pi * max(s - 0.3, 0.0), 0.5))
+            saw = _Wave(SAWTOOTH, (mid, amp, 0.3, 0.0))
             segs.append(Segment("sawtooth_pf", 5.3, saw, _window(0.0, 5.3), zero))
             segs.append(Segment("sawtooth_df", 5.3, saw, zero, _window(0.0, 5.3)))
         elif test == "isokinetic":
@@ -176,6 +230,36 @@ class Timeline:
         """Dynamometer (= exo knee) flexion for the virtual ankle angle at t [rad]."""
         return KNEE_NEUTRAL + self.angle(t)
 
+    def table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(starts, durations, waves (segment, angle/u_pf/u_df, kind + 4 parameters)) for the compiled
+        loop (_locate, _wave), or None where a segment's waveform is not a _Wave."""
+        waves = [(seg.angle, seg.u_pf, seg.u_df) for seg in self.segments]
+        if not all(isinstance(w, _Wave) for ws in waves for w in ws):
+            return None
+        return (np.array(self._starts), np.array([seg.duration for seg in self.segments]),
+                np.array([[w.row() for w in ws] for ws in waves]))
+
+
+@njit(cache=True)
+def _locate(starts, durations, t):
+    """Timeline.locate: (segment, local time), the last segment held."""
+    n = durations.shape[0]
+    i = min(max(np.searchsorted(starts, t, side="right") - 1, 0), n - 1)
+    return i, min(t - starts[i], durations[i] - 1e-9)
+
+
+@njit(cache=True)
+def _knee_on_timeline(t, starts, durations, waves, ctrl, act):
+    """Dynamometer.control on a Timeline: the arm at KNEE_NEUTRAL + the protocol's angle."""
+    i, s = _locate(starts, durations, t)
+    ctrl[act] = KNEE_NEUTRAL + _wave(waves[i, 0], s)
+
+
+@njit(cache=True)
+def _excitation(t, starts, durations, waves, out):
+    i, s = _locate(starts, durations, t)
+    out[0], out[1] = _wave(waves[i, 1], s), _wave(waves[i, 2], s)
+
 
 class Excitation:
     """Protocol input: the PF (SOL, GAS) and DF (TA) excitations the timeline asks for at t, as
@@ -189,6 +273,14 @@ class Excitation:
 
     def read(self, t: float, data, out: np.ndarray) -> None:
         out[0], out[1] = self.tl.excitation(t)
+
+    def compiled(self, model, data, out: np.ndarray):
+        table = self.tl.table()
+        if table is None:
+            return None
+        from leg_testbench.compiled import Call
+
+        return (Call(_excitation, (*table, out)),)
 
 
 def _tests(p: Mapping[str, Any]) -> tuple[str, ...]:

@@ -225,6 +225,9 @@ class RelaxedHuman:
     def control(self, model, data) -> None:
         pass
 
+    def compiled_control(self, model, data) -> tuple:
+        return ()  # nothing after reset
+
 
 class Dynamometer:
     """The Biodex servo: holds (isometric) or moves (isokinetic) its arm along ``angle(t)`` [rad,
@@ -243,6 +246,19 @@ class Dynamometer:
 
     def control(self, model, data) -> None:
         data.ctrl[self._act] = self.angle(data.time)
+
+    def compiled_control(self, model, data):
+        """:meth:`control` as a compiled-loop part where the angle is a protocol Timeline's knee angle."""
+        timeline = getattr(self.angle, "__self__", None)
+        table = timeline.table() if getattr(self.angle, "__name__", "") == "knee_angle" and hasattr(
+            timeline, "table") else None
+        if table is None:
+            return None
+        from leg_testbench.compiled import Call
+
+        from .biodex import _knee_on_timeline
+
+        return (Call(_knee_on_timeline, (*table, data.ctrl, self._act), with_time=True),)
 
 
 class SimulatedHuman:
