@@ -189,6 +189,18 @@ def test_shipped_parameters_walk_10_s_planar_forward_on_the_belt(seed):
     assert m["knee_stance_min_deg"] <= m["knee_stance_mean_deg"] < m["swing_knee_max_deg"]
 
 
+@pytest.mark.parametrize("seed, perturbation", [(0, 0.0), (1, 0.0), (2, 1e-9)])
+def test_shipped_planar_set_walks_at_the_seeds_speed_with_its_stance_knee_near_straight(seed, perturbation):
+    """Issue 18: the default set walks at 0.5 +- 0.05 m/s over the belt (seed 001's target) with the mean
+    stance knee within 5 deg of 0 (measured over 60 s on noise seeds 0-9, also perturbed: 0.497-0.540 m/s,
+    -4.6 to -4.8 deg; models/coman/coman_walk_params.json's validation). 20 s here, 3 seeds."""
+    pr = prepare(WALK, {"initial_perturbation": perturbation}, seed, 20.0)
+    m = pr.metrics(pr.runner().run(20.0, pr.setup.initial_qpos))
+    assert not m["fell"] and m["steps"] >= 15
+    assert 0.45 <= m["mean_speed_m_s"] <= 0.55, m["mean_speed_m_s"]
+    assert abs(m["knee_stance_mean_deg"]) <= 5.0, m["knee_stance_mean_deg"]
+
+
 def test_mode_3d_brings_the_shipped_3d_set_the_operator_and_torque_arms():
     """``--set mode=3d`` alone runs the shipped 3d set (models/coman/coman_walk_params_3d.json) with the
     operator at the wrists and torque-driven arms (a planar set does not walk in 3d); what the user sets
@@ -316,7 +328,8 @@ def test_the_3d_set_outwalks_the_passive_operators_set_under_the_active_operator
 def test_bump_set_clears_bumps_that_stop_the_shipped_set():
     """Seed §III-D: bumps under the swing foot force foot clearance. With bumps growing 0 -> 2 cm over
     20 s (1 mm/s), the shipped set trips before they reach 1.8 cm on every seed (mujoco 4.1, seeds 0-2:
-    15.2, 16.4, 10.6 mm; with the start perturbed by 1e-9: 5.0, 13.9, 10.6 mm), while the set from the bump campaign (models/coman/coman_walk_params_bumps.json)
+    3.1, 3.1, 3.0 mm, at about 3 s; with the start perturbed by 1e-9: 3.1, 3.2, 3.1 mm; the former default,
+    coman_walk_params_fast.json, reached 15.2, 16.4, 10.6 mm), while the set from the bump campaign (models/coman/coman_walk_params_bumps.json)
     walks the whole 20 s on every seed, onto 2 cm bumps. Stated over seeds: one trajectory's fall time
     moves with floating-point order."""
     from leg_testbench.experiments.coman.walk import MODELS
