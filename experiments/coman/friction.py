@@ -3,7 +3,9 @@ plant only — the six sagittal leg joints' ``frictionloss`` (rig ``joint_fricti
 controller unchanged and unaware — and its effect on walking speed, step length and swing knee flexion.
 
 One run is ``coman-walk`` with the rig's ``joint_friction`` (default here 0.3 N m: an ESTIMATE, the seed
-gives no figure; the shipped gait falls during its start with 0.5 N m and more, model card); the baseline is the same seed with
+gives no figure) on the gait this study was measured on, the former default set ``coman_walk_params_fast.json``
+(0.6 m/s; it falls during its start with 0.5 N m and more, model card): coman-walk's default set since issue
+18 (0.5 m/s) falls with 0.3 N m (measured: 20 s, seed 0); ``--params`` or ``--set`` choose another. The baseline is the same seed with
 ``joint_friction = 0`` (the seed's frictionless simulation). Metrics: the walk metrics of
 both (``*_frictionless`` for the baseline) and the changes ``speed_change_pct``,
 ``step_length_change_pct``, ``swing_knee_change_deg`` (seed §IV-C: on the real robot the swing knee
@@ -14,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -21,7 +24,9 @@ from typing import Any
 
 from leg_testbench.experiment import RunContext
 
-from .walk import ComanWalk
+from .walk import MODELS, ComanWalk
+
+FRICTION_SET = MODELS / "coman" / "coman_walk_params_fast.json"  # the gait the friction study is measured on
 
 COMPARED = ("walk_time_s", "steps", "mean_speed_m_s", "step_length_m", "stride_time_s", "swing_knee_max_deg",
             "knee_stance_min_deg", "fell")
@@ -34,6 +39,13 @@ class ComanFriction(ComanWalk):
     rig_defaults = {**ComanWalk.rig_defaults, "joint_friction": 0.3}
     tunable = {}
     cost_metric = None
+
+    def implied_defaults(self, overrides: Mapping[str, Any]) -> dict[str, Any]:
+        """Planar: the former default set (FRICTION_SET), on which the study was measured."""
+        out = super().implied_defaults(overrides)
+        if str(overrides.get("mode", "")) != "3d":
+            out.update(json.loads(FRICTION_SET.read_text())["params"])
+        return out
 
     def baseline(self, p: Mapping[str, Any]) -> Mapping[str, Any] | None:
         return {"joint_friction": 0.0}
