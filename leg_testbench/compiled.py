@@ -72,12 +72,15 @@ class Call:
             raise TypeError(f"{self.fn!r} is not a module-level numba kernel")
 
 
+def _address(a: np.ndarray) -> int:
+    return int(a.__array_interface__["data"][0])
+
+
 def time_view(data: mujoco.MjData) -> np.ndarray:
     """A one-element float64 array over ``data.time`` (a double of mjData that the bindings give as a
     Python float). mjData declares ``mjtNum time; mjtNum energy[2];``, and ``energy`` is a numpy view:
     the double before it, checked with two marker values."""
-    address = data.energy.__array_interface__["data"][0] - 8
-    view = np.ctypeslib.as_array((ctypes.c_double * 1).from_address(address))
+    view = np.ctypeslib.as_array((ctypes.c_double * 1).from_address(_address(data.energy) - 8))
     saved = data.time
     try:
         for marker in (1234.56789e-3, -9876.54321e-7):
@@ -118,15 +121,8 @@ class ArenaViews:
     contact_words: int
     geom_word: int
 
-    def args(self) -> tuple:
-        return self.sizes, self.pointers, self.efc_force, self.contact_words, self.geom_word
-
 
 _ARENA: dict | None = None
-
-
-def _address(a: np.ndarray) -> int:
-    return int(a.__array_interface__["data"][0])
 
 
 def _arena_layout() -> dict | None:
@@ -215,11 +211,6 @@ def scatter(source, index, out):
 
 
 @njit(cache=True)
-def nothing():
-    """A part with no work at this point of the loop."""
-
-
-@njit(cache=True)
 def limit_drives(hold, ctrl, qvel, slot, actuator, dof, peak_torque, peak_power, saturated):
     """DriveLimits.apply_limited: each speed-limited drive's command clipped to min(peak torque,
     peak power / |speed|), counting the saturated steps; the same arithmetic."""
@@ -294,7 +285,7 @@ def _source(groups: dict[str, list[Call]]) -> str:
             if call.with_time and not lead:
                 lead = "t, " if group in ("sensors", "controller") else "time[0], "
             if group == "safety":  # a check's kernel: True when the run must stop
-                lines += [f"if {name}(*{arg}):", "    return k + 1, 4"]
+                lines += [f"if {name}(*{arg}):", f"    return k + 1, {UNSAFE}"]
             else:
                 lines.append(f"{name}({lead}*{arg})")
         calls[group] = lines or ["pass"]
@@ -322,7 +313,7 @@ def chunk(mp, dp, n, stop_time, check_every, steps0, time, next_tick, period, fr
         ticking = time[0] >= next_tick[0] - 1e-9
         for cursor_ in noise:  # a random stream used up (sensors at ticks, a device at any step)
             if cursor_[0] >= cursor_[1]:
-                return k, 1
+                return k, {NEED_NOISE}
         mj_step1(mp, dp)
 {block("control", 8)}
         tick_t = -1.0
@@ -338,7 +329,7 @@ def chunk(mp, dp, n, stop_time, check_every, steps0, time, next_tick, period, fr
                 if not math.isfinite(x):
                     finite = False
             if not finite:
-                return k, 2
+                return k, {BAD_COMMAND}
             next_tick[0] += period
             row = rows[cursor[0]]
             row[0] = t
@@ -369,13 +360,13 @@ def chunk(mp, dp, n, stop_time, check_every, steps0, time, next_tick, period, fr
             for b in bad:
                 total += warnings[b]
             if total > warnings0:
-                return k + 1, 3
+                return k + 1, {DIVERGED}
 {block("safety", 12)}
             if python_checks:
-                return k + 1, 0
+                return k + 1, {OK}
         if time[0] >= stop_time:
-            return k + 1, 0
-    return n, 0
+            return k + 1, {OK}
+    return n, {OK}
 '''
 
 
@@ -455,17 +446,17 @@ class CompiledRun:
 
     ``next_tick`` (1,) and ``cursor`` (2,: the next trace row, the last row written) are the runner's
     tick time and row count, shared with the kernel. Random streams drawn ahead in blocks (sensor
-    noise, a probe's) each have a cursor (next row, rows drawn) the loop checks before a tick."""
+    noise, a device's or a probe's) are (cursor, refill) pairs, a cursor (next row, rows drawn) that
+    the loop checks before each step. ``valid_until``: the loop hands back to Python once a step ends
+    at or after it; ``syncs`` then give the parts' Python state from their arrays; ``python_checks``:
+    a safety check only Python can make, so chunks end at every check; ``groups``: the calls by group."""
 
-    def __init__(self, chunk, pointers: tuple, time: np.ndarray, period: float, tail: tuple, parts: tuple,
-                 refills: tuple):
+    def __init__(self, chunk, pointers: tuple, time: np.ndarray, period: float, cursor: np.ndarray, tail: tuple,
+                 parts: tuple, streams: tuple, valid_until: float, syncs: tuple, python_checks: bool, groups: dict):
         self._chunk, self._pointers, self._time, self._period = chunk, pointers, time, period
-        self._tail, self._parts, self._refills = tail, parts, refills
-        self.next_tick, self.cursor = np.zeros(1), tail[6]
-        self.valid_until = math.inf  # the loop hands back to Python once a step ends at or after it
-        self.syncs: tuple = ()
-        self.cursors: tuple = ()  # the random streams' cursors, in the order of the refills
-        self.python_checks = True  # a safety check only Python can make: chunks end at every check
+        self._tail, self._parts, self._streams = tail, parts, streams
+        self.next_tick, self.cursor = np.zeros(1), cursor
+        self.valid_until, self.syncs, self.python_checks, self.groups = valid_until, syncs, python_checks, groups
 
     def sync(self) -> None:
         """The parts' Python state from their arrays (before Python steps again, and after the run)."""
@@ -474,12 +465,12 @@ class CompiledRun:
 
     def refill(self) -> None:
         """Draw the next block of every random stream whose block is used up."""
-        for cursor, refill in zip(self.cursors, self._refills):
+        for cursor, refill in self._streams:
             if cursor[0] >= cursor[1]:
                 refill()
 
     def advance(self, steps0: int, n: int, stop_time: float, check_every: int) -> tuple[int, int]:
-        """(steps done, why it stopped: OK, NEED_NOISE or BAD_COMMAND)."""
+        """(steps done, why it stopped: OK, NEED_NOISE, BAD_COMMAND, DIVERGED or UNSAFE)."""
         mp, dp = self._pointers
         k, code = self._chunk(mp, dp, n, stop_time, check_every, steps0, self._time, self.next_tick,
                               self._period, *self._tail, *self._parts)
@@ -605,15 +596,13 @@ def _build(runner, model, data, post, before_tick) -> CompiledRun:
               np.array([x[2] for x in lim], dtype=np.int64), np.array([x[3] for x in lim], dtype=float),
               np.array([x[4] for x in lim], dtype=float), drives.saturated_steps)
     offsets = np.array([runner._off_cmd, runner._off_sig, runner._off_true, runner._off_probe], dtype=np.int64)
-    tail = (values, runner.hold, controller.command, perm, controller.signals, runner._rows,
-            np.zeros(2, dtype=np.int64), offsets, runner._joint_qpos.astype(np.int64), data.qpos,
-            drives._free_slots.astype(np.int64), drives._free_ids.astype(np.int64), data.ctrl, data.qvel,
-            len(lim) > 0, tables, tuple(cursor for cursor, _ in streams), runner._warnings,
-            np.array(runner._bad_state, dtype=np.int64), int(runner._warnings0), python_checks)
+    cursor = np.zeros(2, dtype=np.int64)
+    tail = (values, runner.hold, controller.command, perm, controller.signals, runner._rows, cursor, offsets,
+            runner._joint_qpos.astype(np.int64), data.qpos, drives._free_slots.astype(np.int64),
+            drives._free_ids.astype(np.int64), data.ctrl, data.qvel, len(lim) > 0, tables,
+            tuple(c for c, _ in streams), runner._warnings, np.array(runner._bad_state, dtype=np.int64),
+            int(runner._warnings0), python_checks)
     parts = tuple(call.args for g in _GROUP_ORDER for call in groups[g])
-    run = CompiledRun(loop_for(groups), (np.uintp(model._address), np.uintp(data._address)), time_view(data),
-                      float(runner._period), tail, parts, tuple(r for _, r in streams))
-    run.valid_until, run.syncs, run.python_checks = min(until), tuple(syncs), python_checks
-    run.cursors = tuple(cursor for cursor, _ in streams)
-    run.groups = groups
-    return run
+    return CompiledRun(loop_for(groups), (np.uintp(model._address), np.uintp(data._address)), time_view(data),
+                       float(runner._period), cursor, tail, parts, tuple(streams), min(until), tuple(syncs),
+                       python_checks, groups)

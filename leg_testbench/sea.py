@@ -199,26 +199,23 @@ class SeriesElasticActuators:
         self._noise_block = np.zeros((_NOISE_BLOCK if self.noise > 0 else 0, len(self._k)))  # refilled in place
         self._noise_cursor = np.zeros(2, dtype=np.int64)  # next row, rows drawn (shared with the compiled loop)
         self._views = (data.qpos, data.qvel, data.ctrl)  # views into this MjData, valid while it lives
+        # _sea_tick's arguments after the time, for both loops (no noise: a block of one row, never read)
+        block = self._noise_block if self.noise > 0 else np.zeros((1, len(self._k)))
+        self._tick_args = (self._next, self._dt, *self._views, self._index, self._stiffness, self._gains, block,
+                           self._noise_cursor, self.noise > 0, _NO_NOISE, self._loop_state, self.saturated_steps)
 
     def control(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
-        nxt = self._next
-        if data.time < nxt[0] - 1e-12:
-            return  # zero-order hold between loop ticks (ctrl keeps the last motor torque)
-        nxt[0] += self._dt
         if not self._use_kernel:
+            nxt = self._next
+            if data.time < nxt[0] - 1e-12:
+                return  # zero-order hold between loop ticks (ctrl keeps the last motor torque)
+            nxt[0] += self._dt
             self._control_reference(data)
             return
-        if self.noise > 0:
-            cursor = self._noise_cursor
-            if cursor[0] >= cursor[1]:
-                self._refill_noise()
-            noise = self._noise_block[cursor[0]]
-            cursor[0] += 1
-        else:
-            noise = _NO_NOISE
-        qpos, qvel, ctrl = self._views
-        _sea_loops(qpos, qvel, ctrl, self._index, self._stiffness, self._gains, noise, self._loop_state,
-                   self.saturated_steps)
+        cursor = self._noise_cursor
+        if self.noise > 0 and cursor[0] >= cursor[1]:  # the next block, drawn before the tick that needs it
+            self._refill_noise()
+        _sea_tick(data.time, *self._tick_args)
 
     def _refill_noise(self) -> None:
         """The next block of torque-sensor noise, one row per loop tick (the same draws as one per tick)."""
@@ -231,13 +228,8 @@ class SeriesElasticActuators:
             return None
         from .compiled import Call, Form
 
-        qpos, qvel, ctrl = self._views
-        noisy = self.noise > 0
-        block = self._noise_block if noisy else np.zeros((1, len(self._k)))
-        call = Call(_sea_tick, (self._next, self._dt, qpos, qvel, ctrl, self._index, self._stiffness, self._gains,
-                                block, self._noise_cursor, noisy, _NO_NOISE, self._loop_state, self.saturated_steps),
-                    with_time=True)
-        return Form((call,), ((self._noise_cursor, self._refill_noise),) if noisy else ())
+        call = Call(_sea_tick, self._tick_args, with_time=True)
+        return Form((call,), ((self._noise_cursor, self._refill_noise),) if self.noise > 0 else ())
 
     def _control_reference(self, data: mujoco.MjData) -> None:
         """One loop tick in plain Python (what :func:`_sea_loops` computes)."""

@@ -364,9 +364,7 @@ class Runner:
         self._next_tick = data.time
         self._last, self._last_index = self._rows[0], 0
         steps_total = int(round(duration / model.opt.timestep))
-        stepped = [d for d in self.devices if hasattr(d, "post_step")]
-        before_tick = [d for d in stepped if getattr(d, "post_step_before_tick", False)]
-        post = [d for d in stepped if d not in before_tick]
+        post, before_tick = self._stepped_devices()
         late = self._late_probes
         recorder = self.recorder
         if recorder is not None:
@@ -396,7 +394,6 @@ class Runner:
             # the compiled loop (leg_testbench.compiled) takes over after the first tick, where a
             # controller has done its start-up work in Python; None: every part's Python form
             fast, retry = None, kernels.compiled_loop()
-            self._fast_used = False
             attempt = 0  # the step at which to ask the parts for their compiled forms (again)
             steps = 0
             while steps < steps_total:
@@ -462,12 +459,14 @@ class Runner:
     def compiled_parts(self) -> dict | None:
         """After a run: the compiled loop's calls by group (``sensors``, ``controller``, ...) at the
         run's end state, or None where that state has no compiled loop (bench times the parts)."""
-        model, data = self.rig.model, self.rig.data
+        fast, _ = compiled.build(self, self.rig.model, self.rig.data, *self._stepped_devices())
+        return fast.groups if fast is not None else None
+
+    def _stepped_devices(self) -> tuple[list, list]:
+        """(devices stepped after every physics step, those stepped only before a tick)."""
         stepped = [d for d in self.devices if hasattr(d, "post_step")]
         before_tick = [d for d in stepped if getattr(d, "post_step_before_tick", False)]
-        post = [d for d in stepped if d not in before_tick]
-        fast, _ = compiled.build(self, model, data, post, before_tick)
-        return fast.groups if fast is not None else None
+        return [d for d in stepped if d not in before_tick], before_tick
 
     def _after_step(self, data: mujoco.MjData, steps: int, check_every: int, progress_due: bool) -> None:
         """What follows a physics step: the recorder's sample, the checks, the progress bar."""

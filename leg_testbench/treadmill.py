@@ -545,16 +545,17 @@ def profile_table(profile) -> tuple[int, np.ndarray, float] | None:
     None for the others (Ramp, Piecewise, a function), which stay Python."""
     if isinstance(profile, Constant):
         return PROFILE_CONSTANT, np.array([profile.v]), 0.0
-    samples, rate = getattr(profile, "samples", None), getattr(profile, "rate", None)
-    if type(profile).__name__ == "RandomSpeed" and samples is not None and rate is not None:
-        return PROFILE_SAMPLED, np.ascontiguousarray(samples, dtype=float), float(rate)
+    from .perturbation import RandomSpeed
+
+    if isinstance(profile, RandomSpeed):
+        return PROFILE_SAMPLED, np.ascontiguousarray(profile.samples, dtype=float), float(profile.rate)
     return None
 
 
 @njit(cache=True)
 def profile_value(t, kind, values, rate):
     """v(t) of a profile_table(): the same operations as the profile's own __call__."""
-    if kind == 0:
+    if kind == PROFILE_CONSTANT:
         return values[0]
     x = t * rate
     n = values.shape[0]
