@@ -9,8 +9,8 @@ Each part of a run offers its compiled form as :class:`Call` s: a numba kernel a
 (views into MjData and the part's own arrays, bound once per run). The runner asks every part; when
 all of them have one, it generates the loop for that combination of kernels (one small module per
 combination, kept with numba's cache so a process compiles it once per machine) and runs it in
-chunks that end where Python has work: a recorder sample, the divergence and safety check, a noise
-block to draw, a bad command. A user's own controller without a compiled form runs in the Python
+chunks that end where Python has work: a recorder's full buffer, the divergence and safety check, a
+noise block to draw, a bad command. A user's own controller without a compiled form runs in the Python
 loop, unchanged (DESIGN.md "The loop").
 
 Call conventions (what the generated loop passes besides a Call's own ``args``):
@@ -249,7 +249,8 @@ def loop_for(groups: dict[str, list[Call]]) -> object:
     return _LOOPS[key]
 
 
-_GROUP_ORDER = ("control", "sensors", "inputs", "controller", "probes", "post", "before_tick", "late", "safety")
+_GROUP_ORDER = ("control", "sensors", "inputs", "controller", "probes", "post", "before_tick", "late", "record",
+                "safety")
 
 
 class _Kernels:
@@ -286,6 +287,8 @@ def _source(groups: dict[str, list[Call]]) -> str:
                 lead = "t, " if group in ("sensors", "controller") else "time[0], "
             if group == "safety":  # a check's kernel: True when the run must stop
                 lines += [f"if {name}(*{arg}):", f"    return k + 1, {UNSAFE}"]
+            elif group == "record":  # the recorder's sample of the step: True when its chunk is full
+                lines += [f"if {name}(time[0], rows[cursor[1], 1:], *{arg}):", f"    return k + 1, {OK}"]
             else:
                 lines.append(f"{name}({lead}*{arg})")
         calls[group] = lines or ["pass"]
@@ -354,6 +357,7 @@ def chunk(mp, dp, n, stop_time, check_every, steps0, time, next_tick, period, fr
         if tick_t >= 0.0:
             last_row = rows[cursor[1]]
 {block("late", 12)}
+{block("record", 8)}
         steps = steps0 + k + 1
         if steps % check_every == 0:  # what the runner's check does every ~5 ms, but Python's message
             total = 0
@@ -449,14 +453,18 @@ class CompiledRun:
     noise, a device's or a probe's) are (cursor, refill) pairs, a cursor (next row, rows drawn) that
     the loop checks before each step. ``valid_until``: the loop hands back to Python once a step ends
     at or after it; ``syncs`` then give the parts' Python state from their arrays; ``python_checks``:
-    a safety check only Python can make, so chunks end at every check; ``groups``: the calls by group."""
+    a safety check only Python can make, so chunks end at every check; ``groups``: the calls by group;
+    ``records``: the loop takes the recorder's samples (a chunk ends when its buffer is full, not at
+    every sample)."""
 
     def __init__(self, chunk, pointers: tuple, time: np.ndarray, period: float, cursor: np.ndarray, tail: tuple,
-                 parts: tuple, streams: tuple, valid_until: float, syncs: tuple, python_checks: bool, groups: dict):
+                 parts: tuple, streams: tuple, valid_until: float, syncs: tuple, python_checks: bool, groups: dict,
+                 records: bool = False):
         self._chunk, self._pointers, self._time, self._period = chunk, pointers, time, period
         self._tail, self._parts, self._streams = tail, parts, streams
         self.next_tick, self.cursor = np.zeros(1), cursor
         self.valid_until, self.syncs, self.python_checks, self.groups = valid_until, syncs, python_checks, groups
+        self.records = records
 
     def sync(self) -> None:
         """The parts' Python state from their arrays (before Python steps again, and after the run)."""
@@ -587,6 +595,9 @@ def _build(runner, model, data, post, before_tick) -> CompiledRun:
         checks = safety.compiled(model, data)
     python_checks = safety is not None and checks is None  # the loop stops at every check for Python's
     groups["safety"] += checks or ()
+    record = runner.recorder.compiled(data) if runner.recorder is not None else None
+    if record is not None:
+        groups["record"].append(record)
     if controller.sync is not None:
         syncs.append(controller.sync)
     perm = np.array([controller.command_names.index(n) for n in runner.command_names], dtype=np.int64)
@@ -605,4 +616,4 @@ def _build(runner, model, data, post, before_tick) -> CompiledRun:
     parts = tuple(call.args for g in _GROUP_ORDER for call in groups[g])
     return CompiledRun(loop_for(groups), (np.uintp(model._address), np.uintp(data._address)), time_view(data),
                        float(runner._period), cursor, tail, parts, tuple(streams), min(until), tuple(syncs),
-                       python_checks, groups)
+                       python_checks, groups, record is not None)

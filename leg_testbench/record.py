@@ -8,14 +8,20 @@ MCAP chunks are complete; the .rrd lacks only its footer).
 - Rerun: geometry and welded bodies once, as static data; per chunk one `send_record_batch`
   holding every moving body's pose and every scalar as columns on the `sim_time` timeline (one
   `log` costs ~0.1 ms and one `send_columns` ~0.2 ms, so per-sample or per-entity calls would
-  dominate a run).
+  dominate a run). Scalars are plot lines of a few entities (`/plots/sensors`, one line per
+  sensor; `/plots/joints/position`, one line per joint), named by a static `SeriesLines`: Rerun
+  spends ~0.1 ms per entity and batch whatever its width.
 - MCAP: `/tf` and `/joint_states` are protobuf messages of the SDK's own schemas
   (`foxglove.messages.FrameTransforms` / `JointStates`). Building SDK message objects costs
-  ~15-30 µs per sample, so the bytes are encoded here, vectorised over the chunk with numpy, and
-  logged raw on `foxglove.Channel`s carrying the SDK schemas. The encoding is plain protobuf
-  (every field written explicitly), so any protobuf reader, Foxglove included, decodes it.
-  Scalars go to one JSON channel per top-level group (`/sensors`, `/commands`, ...), formatted
-  by Arrow in C++. `/scene` (SceneUpdate) is logged once.
+  ~15-30 µs per sample, so the bytes of a whole chunk are encoded by numba kernels
+  (`leg_testbench.protobuf`) and logged raw on `foxglove.Channel`s carrying the SDK schemas. The
+  encoding is plain protobuf (every field written explicitly), so any protobuf reader, Foxglove
+  included, decodes it. Scalars go to one JSON channel per top-level group (`/sensors`,
+  `/commands`, ...), formatted by Arrow in C++ for the whole chunk at once. `/scene` (SceneUpdate)
+  is logged once.
+
+In the compiled loop (`leg_testbench.compiled`) the loop itself copies each due sample into the
+buffers (`Recorder.compiled`) and hands back to Python only when a chunk is full.
 
 Both writers use the MuJoCo body name as the frame: Rerun entity ``world/<body>``, MCAP frame id
 ``<body>`` (parent ``world``), so Foxglove shows the `/scene` entities moving with `/tf` unaided.
@@ -44,7 +50,10 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from foxglove.messages import (Color, CubePrimitive, CylinderPrimitive, FrameTransforms,
                                JointStates, Point3, Pose, Quaternion, SceneEntity, SceneUpdate,
                                SpherePrimitive, TriangleListPrimitive, Vector3)
+from numba import njit
 from rerun.chunk import Chunk
+
+from . import protobuf
 
 __all__ = ["Recorder"]
 
@@ -165,7 +174,15 @@ class _Buffer:
         self.t, self.s = z(rows), z((rows, nscalar))
         self.xpos, self.xquat = z((rows, model.nbody, 3)), z((rows, model.nbody, 4))
         self.qpos, self.qvel, self.qfrc = z((rows, model.nq)), z((rows, model.nv)), z((rows, model.nv))
-        self.n = 0
+        self.count = np.zeros(1, dtype=np.int64)  # rows filled; an array, so the compiled loop fills them too
+
+    @property
+    def n(self) -> int:
+        return int(self.count[0])
+
+    @n.setter
+    def n(self, value: int) -> None:
+        self.count[0] = value
 
     def put(self, t: float, data: mujoco.MjData, scalars: np.ndarray) -> None:
         i = self.n
@@ -254,14 +271,26 @@ class _ArrowColumns:
         self._arrays = [pa.array(_time_ns(t), type=pa.duration("ns"))]
 
     def add(self, entity: str, template: pa.Field, values: np.ndarray) -> None:
-        """values: (n,) scalars or (n, k) fixed-size vectors; one component value per row."""
-        if values.ndim == 1:
-            inner = pa.array(values, type=template.type.value_type)
-        else:
-            flat = pa.array(np.ascontiguousarray(values, dtype=np.float32).reshape(-1))
-            inner = pa.FixedSizeListArray.from_arrays(flat, type=template.type.value_type)
-        offsets = self._offsets[:len(values) + 1]
-        self._arrays.append(pa.ListArray.from_arrays(offsets, inner, type=template.type))
+        """values: (n,) or (n, k) scalars, k component values per row."""
+        n = len(values)
+        width = 1 if values.ndim == 1 else values.shape[1]
+        inner = pa.array(np.ascontiguousarray(values).reshape(-1), type=template.type.value_type)
+        offsets = self._offsets[:n + 1] if width == 1 else pa.array(np.arange(n + 1, dtype=np.int32) * width)
+        self._append(entity, template, pa.ListArray.from_arrays(offsets, inner, type=template.type))
+
+    def add_vectors(self, entities: list[str], template: pa.Field, values: np.ndarray) -> None:
+        """values: (n, m, k): for each of the m entities, one k-vector per row. One float32 conversion
+        and one Arrow array for all of them, sliced per entity (~4 µs a column instead of ~25)."""
+        n, m, k = values.shape
+        flat = np.ascontiguousarray(values.transpose(1, 0, 2), dtype=np.float32).reshape(-1)
+        vectors = pa.FixedSizeListArray.from_arrays(pa.array(flat), type=template.type.value_type)
+        offsets = self._offsets[:n + 1]
+        for j, entity in enumerate(entities):
+            self._append(entity, template, pa.ListArray.from_arrays(offsets, vectors.slice(j * n, n),
+                                                                    type=template.type))
+
+    def _append(self, entity: str, template: pa.Field, column: pa.Array) -> None:
+        self._arrays.append(column)
         key = (entity, template.name)
         field = self._named.get(key)
         if field is None:  # the same field for every chunk: built once (with_metadata costs ~20 us)
@@ -280,8 +309,7 @@ class _RerunWriter:
         self._stream = rr.RecordingStream(application_id=name, recording_id=uuid.uuid4())
         self._stream.save(path, default_blueprint=_blueprint(layout))
         self._bodies = [_entity("world", b) for b in layout.bodies]
-        self._scalars = [_entity("plots", *n.split("/")) for n in layout.scalars]
-        self._joints = [_entity("plots", "joints", j) for j in layout.joints]
+        self._series = _series(layout)
         self._columns = _ArrowColumns(rows_max)
         self._log_static()
 
@@ -298,18 +326,19 @@ class _RerunWriter:
             path = f"{self._bodies[g.body]}/{rr.escape_entity_path_part(g.name)}"
             st.log(path, rr.Transform3D(translation=g.pos, quaternion=_xyzw(g.quat)),
                    _rerun_shape(g), static=True)
+        for series in self._series:  # the lines' names, once: the rows carry only the values
+            st.log(series.entity, rr.SeriesLines(names=series.names), static=True)
 
     def write(self, c: _Samples) -> None:
         cols = self._columns
         cols.start(c.t)
-        for b in self._layout.moving:
-            cols.add(self._bodies[b], cols.translation, c.xpos[:, b])
-            cols.add(self._bodies[b], cols.quaternion, _xyzw(c.xquat[:, b]))
-        for j, path in enumerate(self._scalars):
-            cols.add(path, cols.scalar, c.s[:, j])
-        for j, path in enumerate(self._joints):
-            for leaf, col in (("position", c.q), ("velocity", c.qd), ("effort", c.tau)):
-                cols.add(f"{path}/{leaf}", cols.scalar, col[:, j])
+        moving = self._layout.moving
+        bodies = [self._bodies[b] for b in moving]
+        cols.add_vectors(bodies, cols.translation, c.xpos[:, moving])
+        cols.add_vectors(bodies, cols.quaternion, _xyzw(c.xquat[:, moving]))
+        sources = {"scalars": c.s, "position": c.q, "velocity": c.qd, "effort": c.tau}
+        for series in self._series:
+            cols.add(series.entity, cols.scalar, sources[series.source][:, series.columns])
         self._stream.send_record_batch(cols.batch(), index="sim_time")
         self._stream.flush()  # into the file now: what a SIGKILL leaves behind
 
@@ -318,6 +347,31 @@ class _RerunWriter:
             self._stream.flush()
         finally:
             self._stream.disconnect()   # writes the rrd footer
+
+
+@dataclass(frozen=True)
+class _Series:
+    """One Rerun entity of plot lines: the scalars that share a parent path ('sensors/knee_angle'
+    is line 'knee_angle' of `/plots/sensors`), or one joint quantity of every joint
+    (`/plots/joints/position`, a line per joint). Rerun's cost is per entity and batch (~0.1 ms),
+    not per value: an entity per scalar made the per-second batch cost 15-30 ms on COMAN."""
+    entity: str
+    names: list[str]
+    source: str                    # "scalars", or the joint quantity: "position", "velocity", "effort"
+    columns: np.ndarray            # columns of that source, in the order of `names`
+
+
+def _series(layout: _Layout) -> list[_Series]:
+    parents: dict[str, list[int]] = {}
+    for i, name in enumerate(layout.scalars):
+        parents.setdefault(name.rsplit("/", 1)[0] if "/" in name else name, []).append(i)
+    out = [_Series(_entity("plots", *parent.split("/")), [layout.scalars[i].rsplit("/", 1)[-1] for i in cols],
+                   "scalars", np.array(cols, dtype=int)) for parent, cols in parents.items()]
+    if layout.joints:
+        every = np.arange(len(layout.joints))
+        out += [_Series(_entity("plots", "joints", leaf), list(layout.joints), leaf, every)
+                for leaf in ("position", "velocity", "effort")]
+    return out
 
 
 def _blueprint(layout: _Layout) -> rrb.Blueprint:
@@ -329,128 +383,16 @@ def _blueprint(layout: _Layout) -> rrb.Blueprint:
     return rrb.Blueprint(rrb.Horizontal(*views), collapse_panels=False)
 
 
-# ---------------------------------------------------------------------------------------------
-# Protobuf, vectorised over a chunk (wire format: https://protobuf.dev/programming-guides/encoding)
-#
-# A message is a list of "pieces": constant bytes, or (rows, width) uint8 arrays. Within one batch
-# every row has the same layout, so nested length prefixes are constants. Rows are batched by the
-# byte length of their timestamp varints, the only variable-width field.
-# ---------------------------------------------------------------------------------------------
-Pieces = list  # list[bytes | np.ndarray]
-
-
-def _varint(v: int) -> bytes:
-    out = bytearray()
-    while True:
-        b, v = v & 0x7F, v >> 7
-        out.append(b | (0x80 if v else 0))
-        if not v:
-            return bytes(out)
-
-
-def _varint_len(v: np.ndarray) -> np.ndarray:
-    n = np.ones(v.shape, dtype=np.int64)
-    for k in range(1, 10):
-        n += v >= (1 << (7 * k))
-    return n
-
-
-def _varint_cols(v: np.ndarray, width: int) -> np.ndarray:
-    """Varints of exactly `width` bytes (the rows were grouped so that this is canonical)."""
-    shifts = 7 * np.arange(width, dtype=np.int64)
-    out = ((v[:, None] >> shifts) & 0x7F).astype(np.uint8)
-    out[:, :-1] |= 0x80
-    return out
-
-
-def _width(pieces: Pieces) -> int:
-    return sum(len(p) if isinstance(p, bytes) else p.shape[1] for p in pieces)
-
-
-def _sub(tag: int, pieces: Pieces) -> Pieces:
-    """A length-delimited field holding `pieces`."""
-    return [bytes([tag]) + _varint(_width(pieces)), *pieces]
-
-
-def _string(tag: int, s: str) -> bytes:
-    raw = s.encode()
-    return bytes([tag]) + _varint(len(raw)) + raw
-
-
-def _doubles(tags: bytes, cols: np.ndarray) -> np.ndarray:
-    """Fixed64 fields: cols (..., k) -> (..., 9k) bytes, each value preceded by its tag."""
-    k = cols.shape[-1]
-    out = np.empty(cols.shape + (9,), dtype=np.uint8)
-    out[..., 0] = np.frombuffer(tags, dtype=np.uint8)
-    out[..., 1:] = np.ascontiguousarray(cols, dtype="<f8")[..., None].view(np.uint8)
-    return out.reshape(cols.shape[:-1] + (9 * k,))
-
-
-def _assemble(pieces: Pieces, rows: int) -> list[bytes]:
-    """Lay the pieces side by side in one (rows, width) byte array; one message per row."""
-    width = _width(pieces)
-    blob = np.empty((rows, width), dtype=np.uint8)
-    at = 0
-    for p in pieces:
-        w = len(p) if isinstance(p, bytes) else p.shape[1]
-        blob[:, at:at + w] = np.frombuffer(p, dtype=np.uint8) if isinstance(p, bytes) else p
-        at += w
-    raw = blob.tobytes()
-    return [raw[i * width:(i + 1) * width] for i in range(rows)]
-
-
-def _encode_batched(t_ns: np.ndarray, build) -> list[bytes]:
-    """One message per row. `build(rows, stamp)` gives the pieces of the rows `rows`, where
-    `stamp` is their google.protobuf.Timestamp body, a (len(rows), w) array."""
-    sec, nsec = t_ns // 1_000_000_000, t_ns % 1_000_000_000
-    ls, ln = _varint_len(sec), _varint_len(nsec)
-    key = ls * 16 + ln
-    out: list[bytes] = [b""] * len(t_ns)
-    for k in np.unique(key):
-        rows = np.flatnonzero(key == k)
-        w_s, w_n = int(k) // 16, int(k) % 16
-        stamp = np.concatenate([np.full((len(rows), 1), 0x08, np.uint8), _varint_cols(sec[rows], w_s),
-                                np.full((len(rows), 1), 0x10, np.uint8), _varint_cols(nsec[rows], w_n)],
-                               axis=1)
-        for i, msg in zip(rows, _assemble(build(rows, stamp), len(rows))):
-            out[i] = msg
-    return out
-
-
 def _frame_transforms(layout: _Layout, c: _Samples, t_ns: np.ndarray) -> list[bytes]:
     """foxglove.FrameTransforms: world -> every body, per row."""
-    bodies = range(1, len(layout.bodies))
-    parent = _string(0x12, "world")
-    child = {b: _string(0x1A, layout.bodies[b]) for b in bodies}
-
-    def build(rows: np.ndarray, stamp: np.ndarray) -> Pieces:
-        # translation (field 4, Vector3) and rotation (field 5, Quaternion) of all bodies at once
-        m, nb = len(rows), len(layout.bodies)
-        pose = np.empty((m, nb, 67), dtype=np.uint8)
-        pose[..., 0:2] = (0x22, 27)
-        pose[..., 2:29] = _doubles(b"\x09\x11\x19", c.xpos[rows])
-        pose[..., 29:31] = (0x2A, 36)
-        pose[..., 31:67] = _doubles(b"\x09\x11\x19\x21", _xyzw(c.xquat[rows]))
-        pieces: Pieces = []
-        for b in bodies:
-            pieces += _sub(0x0A, [*_sub(0x0A, [stamp]), parent, child[b], pose[:, b]])
-        return pieces
-
-    return _encode_batched(t_ns, build)
+    bodies = slice(1, len(layout.bodies))
+    return protobuf.frame_transforms(t_ns, c.xpos[:, bodies], _xyzw(c.xquat[:, bodies]), "world",
+                                     protobuf.packed_names(layout.bodies[1:]))
 
 
 def _joint_states(layout: _Layout, c: _Samples, t_ns: np.ndarray) -> list[bytes]:
     """foxglove.JointStates: name, position, velocity, effort of every hinge/slide joint."""
-    names = [_string(0x0A, j) for j in layout.joints]
-
-    def build(rows: np.ndarray, stamp: np.ndarray) -> Pieces:
-        state = _doubles(b"\x11\x19\x29", np.stack([c.q[rows], c.qd[rows], c.tau[rows]], axis=2))
-        pieces: Pieces = _sub(0x0A, [stamp])
-        for j, name in enumerate(names):
-            pieces += _sub(0x12, [name, state[:, j]])
-        return pieces
-
-    return _encode_batched(t_ns, build)
+    return protobuf.joint_states(t_ns, c.q, c.qd, c.tau, protobuf.packed_names(layout.joints))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -504,17 +446,52 @@ def _json_group(group: str, tree: dict) -> _JsonGroup:
     return _JsonGroup(f"/{group}", columns, text, schema)
 
 
-def _json_rows(values: np.ndarray, text: list[str]) -> list[bytes]:
-    """One JSON object per row, formatted by Arrow in C++ (~3x faster than Python's float repr,
-    and also shortest round-trip). Non-finite values become null: JSON has no NaN."""
-    finite = bool(np.isfinite(values).all())
-    parts: list = [text[0]]
-    for k in range(values.shape[1]):
-        col = pa.array(values[:, k])
-        num = pc.cast(col, pa.string())
-        parts += [num if finite else pc.if_else(pc.is_finite(col), num, "null"), text[k + 1]]
-    rows = pc.binary_join_element_wise(*parts, "")
-    return [row.encode() for row in rows.to_pylist()]
+class _JsonRows:
+    """Every group's JSON object for every row of a chunk, formatted by Arrow in C++ (shortest
+    round-trip, ~3x faster than Python's float repr) in a handful of Arrow calls for the whole chunk:
+    one cast of all values to text, one `take` that lays each object's text pieces and numbers side
+    by side, one `binary_join`. (An Arrow call costs ~30 µs whatever its size: a cast and a join per
+    column cost ~0.4 ms a chunk on COMAN's 169 scalars.) Non-finite values become null: JSON has no NaN.
+    """
+
+    def __init__(self, groups: list[_JsonGroup], rows_max: int):
+        self.columns = np.array([c for g in groups for c in g.columns], dtype=int)
+        texts = [t for g in groups for t in g.text]
+        self._texts = pa.array(texts, type=pa.string())
+        width = len(self.columns)  # numbers per row; number k of row i is element T + i * width + k
+        pattern, is_number, lengths = [], [], []
+        text_at, number_at = 0, len(texts)
+        for g in groups:
+            for k in range(len(g.columns)):
+                pattern += [text_at + k, number_at + k]
+                is_number += [0, 1]
+            pattern.append(text_at + len(g.columns))
+            is_number.append(0)
+            lengths.append(2 * len(g.columns) + 1)
+            text_at += len(g.text)
+            number_at += len(g.columns)
+        rows = np.arange(rows_max)[:, None]
+        self._take = (np.array(pattern)[None, :] + rows * width * np.array(is_number)[None, :]).reshape(-1)
+        self._per_row = len(pattern)
+        self._offsets = np.concatenate([[0], np.cumsum(np.tile(lengths, rows_max))]).astype(np.int32)
+        self._groups = len(groups)
+
+    def messages(self, values: np.ndarray) -> list[list[bytes]]:
+        """values: (n, nscalar) -> per group, its n messages."""
+        n, g = len(values), self._groups
+        if not g or not n:
+            return [[] for _ in range(g)]
+        chosen = values[:, self.columns]
+        numbers = pa.array(chosen.reshape(-1))
+        text = pc.cast(numbers, pa.string())
+        if not np.isfinite(chosen).all():
+            text = pc.if_else(pc.is_finite(numbers), text, "null")
+        pieces = pc.take(pa.concat_arrays([self._texts, text]), pa.array(self._take[:n * self._per_row]))
+        joined = pc.binary_join(pa.ListArray.from_arrays(pa.array(self._offsets[:n * g + 1]), pieces), "")
+        ends = np.frombuffer(joined.buffers()[1], dtype=np.int32)[joined.offset:joined.offset + n * g + 1]
+        raw = joined.buffers()[2].to_pybytes()
+        bounds = ends.tolist()
+        return [[raw[bounds[i * g + k]:bounds[i * g + k + 1]] for i in range(n)] for k in range(g)]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -565,12 +542,13 @@ def _rotate(wxyz: np.ndarray, v: Sequence[float]) -> np.ndarray:
 
 
 class _McapWriter:
-    def __init__(self, path: Path, layout: _Layout):
+    def __init__(self, path: Path, layout: _Layout, rows_max: int):
         self._layout = layout
         self._ctx = foxglove.Context()   # own context: recorders in one process stay apart
         # zstd inline (compression_threads=0): measured faster than worker threads competing with
-        # the simulation on a 2-core machine, same file size.
-        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_threads=0)
+        # the simulation on a 2-core machine, same file size. Level 1, not the default 3: on COMAN's
+        # chunks 20 % less CPU and a file no larger (1.38 against 1.50 kB a sample; lz4 2.7 kB).
+        options = MCAPWriteOptions(compression=MCAPCompression.Zstd, compression_level=1, compression_threads=0)
         self._writer = foxglove.open_mcap(path, allow_overwrite=True, context=self._ctx,
                                           writer_options=options)
         self._scene = SceneUpdateChannel("/scene", context=self._ctx)
@@ -581,6 +559,7 @@ class _McapWriter:
         self._groups = _json_groups(layout.scalars)
         self._json = [foxglove.Channel(g.topic, schema=g.schema, message_encoding="json",
                                        context=self._ctx) for g in self._groups]
+        self._json_rows = _JsonRows(self._groups, rows_max)
         self._log_scene()
 
     def _log_scene(self) -> None:
@@ -599,8 +578,7 @@ class _McapWriter:
         t_ns = _time_ns(c.t)
         batches = [(self._tf, _frame_transforms(self._layout, c, t_ns)),
                    (self._joints, _joint_states(self._layout, c, t_ns))]
-        batches += [(ch, _json_rows(c.s[:, g.columns], g.text))
-                    for g, ch in zip(self._groups, self._json)]
+        batches += list(zip(self._json, self._json_rows.messages(c.s)))
         stamps = t_ns.tolist()
         for channel, msgs in batches:
             log = channel.base.log   # the encoded bytes go straight to the SDK's native channel
@@ -642,6 +620,30 @@ def _signals_held():
             signal.raise_signal(signum)
 
 
+@njit(cache=True)
+def _sample_kernel(t, scalars, clock, period, slack, samples, count, chunk, buf_t, buf_xpos, buf_xquat,
+                   buf_qpos, buf_qvel, buf_qfrc, buf_s, xpos, xquat, qpos, qvel, qfrc):
+    """Recorder.due and Recorder.sample (the same arithmetic) in the compiled loop: True when the
+    buffers now hold a whole chunk."""
+    if t < clock[1] - slack * period:
+        return False
+    if math.isnan(clock[0]):
+        clock[0] = t
+    k = math.floor((t - clock[0]) / period + slack) + 1
+    clock[1] = clock[0] + k * period
+    i = count[0]
+    buf_t[i] = t
+    buf_xpos[i] = xpos
+    buf_xquat[i] = xquat
+    buf_qpos[i] = qpos
+    buf_qvel[i] = qvel
+    buf_qfrc[i] = qfrc
+    buf_s[i] = scalars
+    count[0] = i + 1
+    samples[0] += 1
+    return i + 1 == chunk
+
+
 class Recorder:
     """Decimated, batched recording of a MuJoCo run to ``recording.rrd`` and ``recording.mcap``.
 
@@ -661,9 +663,10 @@ class Recorder:
         self.chunk = int(chunk)
         self._enabled = {"rrd": rerun, "mcap": mcap}
         self._period = 1.0 / self.rate_hz
-        self._t0: float | None = None      # time of the first sample: the schedule's origin
-        self._next = -math.inf             # next scheduled sample time
-        self.n_samples: int = 0
+        # the schedule, in an array that the compiled loop shares: the first sample's time (the grid's
+        # origin; NaN before it) and the next sample's; then the samples taken
+        self._clock = np.array([math.nan, -math.inf])
+        self._samples = np.zeros(1, dtype=np.int64)
         self._writers: list[_RerunWriter | _McapWriter] = []
         self._buf: _Buffer | None = None
         self._layout: _Layout | None = None
@@ -687,7 +690,7 @@ class Recorder:
             if self._enabled["rrd"]:
                 self._writers.append(_RerunWriter(self.paths["rrd"], self.name, lay, self.chunk))
             if self._enabled["mcap"]:
-                self._writers.append(_McapWriter(self.paths["mcap"], lay))
+                self._writers.append(_McapWriter(self.paths["mcap"], lay, self.chunk))
         except BaseException:
             self._close_writers()
             raise
@@ -695,25 +698,47 @@ class Recorder:
 
     def due(self, t: float) -> bool:
         """True when a sample is due at sim time `t` (decimation to rate_hz; True before the first)."""
-        return t >= self._next - _SLACK * self._period
+        return t >= self._clock[1] - _SLACK * self._period
 
     def due_time(self) -> float:
         """The earliest sim time at which :meth:`due` is True (the compiled loop stops there)."""
-        return self._next - _SLACK * self._period
+        return self._clock[1] - _SLACK * self._period
 
     def sample(self, t: float, data: mujoco.MjData, scalars: np.ndarray) -> None:
         """Copy one sample into the buffers; flush a full chunk to the writers."""
-        if self._t0 is None:
-            self._t0 = t
+        clock = self._clock
+        if math.isnan(clock[0]):
+            clock[0] = t
         # On a fixed grid from the first sample, so the rate does not drift with dt.
-        k = math.floor((t - self._t0) / self._period + _SLACK) + 1
-        self._next = self._t0 + k * self._period
+        k = math.floor((t - clock[0]) / self._period + _SLACK) + 1
+        clock[1] = clock[0] + k * self._period
         buf = self._buf
         if buf is not None:  # None: no writer enabled (or not opened), keep the schedule only
             buf.put(t, data, scalars)
-        self.n_samples += 1
-        if buf is not None and buf.n == self.chunk:
+        self._samples[0] += 1
+        self.flush_if_full()
+
+    @property
+    def n_samples(self) -> int:
+        return int(self._samples[0])
+
+    def flush_if_full(self) -> None:
+        """Flush when the buffer holds a whole chunk (the compiled loop fills it, then hands back)."""
+        if self._buf is not None and self._buf.n == self.chunk:
             self.flush()
+
+    def compiled(self, data: mujoco.MjData):
+        """The compiled loop's form of ``due`` and ``sample``: a Call ``fn(t, scalars, *args)`` that
+        takes a due sample into the buffers and is True when they hold a whole chunk (the loop then
+        hands back and Python flushes); None when nothing is buffered (no writer, not opened)."""
+        from .compiled import Call
+
+        buf = self._buf
+        if buf is None:
+            return None
+        return Call(_sample_kernel, (self._clock, self._period, _SLACK, self._samples, buf.count, self.chunk,
+                                     buf.t, buf.xpos, buf.xquat, buf.qpos, buf.qvel, buf.qfrc, buf.s,
+                                     data.xpos, data.xquat, data.qpos, data.qvel, data.qfrc_actuator))
 
     def flush(self) -> None:
         """Hand the buffered samples to the writers. When the files cannot grow by another batch (a

@@ -471,8 +471,11 @@ class Runner:
     def _after_step(self, data: mujoco.MjData, steps: int, check_every: int, progress_due: bool) -> None:
         """What follows a physics step: the recorder's sample, the checks, the progress bar."""
         recorder = self.recorder
-        if recorder is not None and recorder.due(data.time):
-            recorder.sample(data.time, data, self._last[1:])
+        if recorder is not None:
+            if recorder.due(data.time):
+                recorder.sample(data.time, data, self._last[1:])
+            else:  # the compiled loop took the samples: it hands back with a full buffer
+                recorder.flush_if_full()
         if steps % check_every == 0:
             reason = self._check(data, self._warnings0)
             if reason is not None:
@@ -488,16 +491,16 @@ class Runner:
         """Run the compiled loop up to the next point where Python has work: (steps done, counting a
         step a bad command ended, as the Python loop does; that fault).
         The loop checks divergence and a compiled safety check itself (every ``check_every`` steps, as
-        Python does); a chunk ends at a recorder sample, a progress step, a Python check (a safety check
-        without a compiled form, the wall clock), a random stream used up, a bad command, a failed check;
-        what follows its last step is :meth:`_after_step`."""
+        Python does); a chunk ends at a recorder sample (at its full buffer where the loop samples), a
+        progress step, a Python check (a safety check without a compiled form, the wall clock), a random
+        stream used up, a bad command, a failed check; what follows its last step is :meth:`_after_step`."""
         n = steps_total - steps
         if fast.python_checks or self._deadline is not None:  # a Python safety check, the wall clock
             n = min(n, check_every - steps % check_every)
         if self.progress is not None:
             n = min(n, progress_every - steps % progress_every)
-        stop_time = min(self.recorder.due_time() if self.recorder is not None else math.inf,
-                        fast.valid_until - 1e-12)
+        sampled_in_python = self.recorder is not None and not fast.records
+        stop_time = min(self.recorder.due_time() if sampled_in_python else math.inf, fast.valid_until - 1e-12)
         fast.next_tick[0] = self._next_tick
         fast.cursor[0], fast.cursor[1] = self._n, self._last_index
         k, why = fast.advance(steps, n, stop_time, check_every)

@@ -102,11 +102,14 @@ def test_rrd_verifies_and_holds_the_robot(squat_run):
                           capture_output=True).returncode == 0
     from rerun.chunk import RrdReader
 
-    entities = {c.entity_path for c in RrdReader(str(squat_run / "recording.rrd")).store().stream().collect().stream()}
+    chunks = list(RrdReader(str(squat_run / "recording.rrd")).store().stream().collect().stream())
+    entities = {c.entity_path for c in chunks}
     for body in ("shank", "thigh"):
         assert any(e.startswith(f"/world/{body}") for e in entities), (body, sorted(entities)[:10])
-    assert any("plots/commands/knee_torque" in e for e in entities)
-    assert any("plots/controller/knee_reference" in e for e in entities)
+    lines = {c.entity_path: c.to_record_batch().column("SeriesLines:names").to_pylist()[0]
+             for c in chunks if c.is_static and "SeriesLines:names" in c.to_record_batch().schema.names}
+    assert "knee_torque" in lines["/plots/commands"]
+    assert "knee_reference" in lines["/plots/controller"]
 
 
 def test_mcap_has_joint_states_at_100_hz(squat_run):

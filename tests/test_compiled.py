@@ -52,22 +52,37 @@ def test_the_compiled_loop_gives_the_python_loops_run_bit_for_bit(name, duration
     assert fast.drive_saturation == python.drive_saturation
 
 
-def test_the_compiled_loop_records_the_same_samples(tmp_path):
+@pytest.mark.parametrize("name, duration", [
+    ("int2bot-squat", 2.5),        # two full chunks flushed from the loop, then the rest at close
+    ("hip-robot-tracking", 1.2),   # a probe that writes the tick's row after the step: the sample sees it
+])
+def test_the_compiled_loop_records_the_same_samples(tmp_path, monkeypatch, name, duration):
+    """The loop takes the recorder's samples itself (Recorder.compiled): the same messages as the
+    Python loop's, and it hands back to Python once a full chunk (1 s), not at every 10 ms sample."""
     from mcap.reader import make_reader
 
     from leg_testbench.record import Recorder
 
+    handbacks = []
+    advance = compiled.CompiledRun.advance
+    monkeypatch.setattr(compiled.CompiledRun, "advance", lambda self, *a: handbacks.append(1) or advance(self, *a))
+
     def messages(folder):
         rec = Recorder(folder, rerun=False, rate_hz=100.0)
-        run = _run("int2bot-squat", 0.8, recorder=rec)
+        run = _run(name, duration, recorder=rec)
         with open(folder / "recording.mcap", "rb") as f:
             return run.loop, [(c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages()]
 
     with kernels.python_loop():
         loop_a, a = messages(tmp_path / "python")
+    _run(name, duration)
+    unrecorded = len(handbacks)  # a noise block, a check only Python makes (the hip robot's safety)
+    handbacks.clear()
     loop_b, b = messages(tmp_path / "compiled")
     assert (loop_a, loop_b) == ("python", "compiled")
-    assert len(a) > 80 * 2 and a == b  # 81 samples of at least two topics
+    assert len(a) > int(duration * 100) * 2 and a == b  # every sample, of at least two topics
+    # recording adds a hand-back per full chunk (and the one where the loop first samples), not per sample
+    assert len(handbacks) - unrecorded <= math.ceil(duration) + 1, (len(handbacks), unrecorded)
 
 
 def test_a_reference_run_uses_the_python_loop():

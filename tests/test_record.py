@@ -138,19 +138,27 @@ def test_rrd_verifies_with_bodies_geometry_and_timeline(run):
         assert f"/world/{geom}" in rows
     meta = rows["/world/lower"][0].to_record_batch().schema.field("Transform3D:translation").metadata
     assert meta[b"rerun:component_type"] == b"rerun.components.Translation3D"
-    knee = pa_values(rows["/plots/sensors/knee_angle"], "Scalars:scalars")
+    knee = series_values(rows["/plots/sensors"], "knee_angle")
     assert len(knee) == 101 and knee[PROBE] == given[PROBE]["s"][1]
-    pos = pa_values(rows["/plots/joints/knee/position"], "Scalars:scalars")
+    pos = series_values(rows["/plots/joints/position"], "knee")
     assert pos[PROBE] == given[PROBE]["qpos"][1]
+    assert series_values(rows["/plots/joints/effort"], "hip")[PROBE] == given[PROBE]["effort"][0]
+    # one entity per scalar group, not per scalar: every line of a group is named once, statically
+    (names,) = [c for c in rows["/plots/grf/right"] if c.is_static]
+    assert names.to_record_batch().column("SeriesLines:names").to_pylist() == [["fz"]]
 
 
-def pa_values(chunks, column: str) -> list[float]:
-    """Scalar column of an entity, ordered by sim_time."""
+def series_values(chunks, name: str) -> list[float]:
+    """Line `name` of a plot entity (its static SeriesLines names the lines), ordered by sim_time."""
+    (static,) = [c for c in chunks if c.is_static]
+    k = static.to_record_batch().column("SeriesLines:names").to_pylist()[0].index(name)
     pairs = []
     for c in chunks:
+        if c.is_static:
+            continue
         rb = c.to_record_batch()
         pairs += zip(rb.column("sim_time").cast("int64").to_pylist(),
-                     [v[0] for v in rb.column(column).to_pylist()])
+                     [v[k] for v in rb.column("Scalars:scalars").to_pylist()])
     return [v for _, v in sorted(pairs)]
 
 
@@ -356,3 +364,29 @@ def test_a_signal_while_a_batch_is_taken_loses_no_sample(tmp_path, monkeypatch):
     msgs = mcap_messages(rec.paths["mcap"])
     assert len(msgs.get("/tf", [])) == len(msgs.get("/joint_states", [])) == 40
     assert msgs["/tf"][-1][1].log_time == 390_000_000
+
+
+def test_names_longer_than_127_bytes_encode_with_two_byte_lengths():
+    """A frame or joint name of 130 bytes needs a two-byte length varint, and so do the messages around it."""
+    from foxglove.messages import FrameTransforms, JointStates
+
+    from leg_testbench.record import _joint_states
+
+    long = "thigh_" + "x" * 124
+    model = mujoco.MjModel.from_xml_string(
+        f"<mujoco><worldbody><body name='{long}'><joint name='{long}_j'/><geom size='.1'/></body>"
+        "</worldbody></mujoco>")
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    t_ns = np.array([0, 10**9 + 7], dtype=np.int64)
+    q = np.array([[0.25], [-1.5]])
+    samples = _Samples(t_ns / 1e9, np.repeat(data.xpos[None], 2, axis=0), np.repeat(data.xquat[None], 2, axis=0),
+                       q, 2 * q, 3 * q, np.zeros((2, 0)))
+    layout = _layout(model, [])
+    tf = [protobuf_class(FrameTransforms.get_schema()).FromString(m)
+          for m in _frame_transforms(layout, samples, t_ns)]
+    assert [x.transforms[0].child_frame_id for x in tf] == [long, long]
+    assert tf[1].transforms[0].timestamp.nanos == 7
+    js = [protobuf_class(JointStates.get_schema()).FromString(m) for m in _joint_states(layout, samples, t_ns)]
+    assert [(j.joints[0].name, j.joints[0].position, j.joints[0].effort) for j in js] == \
+        [(f"{long}_j", 0.25, 0.75), (f"{long}_j", -1.5, -4.5)]
