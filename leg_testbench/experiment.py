@@ -435,6 +435,9 @@ class _TimedRecorder:
     def sample(self, *args):
         return self._timed(self._recorder.sample, *args)
 
+    def flush_if_full(self):  # where the compiled loop took the samples: their flush
+        return self._timed(self._recorder.flush_if_full)
+
     def close(self):
         return self._timed(self._recorder.close)
 
