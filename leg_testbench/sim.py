@@ -34,6 +34,7 @@ from .slots import command_problem
 
 _SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 # MuJoCo resets the state (or zeroes a bad control) and counts a warning; any of these ends the run.
+_CHUNK_WALL_S = 0.05  # wall time [s] of the compiled loop's longest chunk (how soon a signal is handled)
 _BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC,
               mujoco.mjtWarning.mjWARN_BADCTRL)
 _BAD_STATE_IDX = np.array([int(w) for w in _BAD_STATE], dtype=np.intp)
@@ -330,6 +331,7 @@ class Runner:
             if hasattr(source, "reset"):
                 source.reset(model, data)
         self._fast_used = False
+        self._chunk_steps = 1000  # the longest chunk of the compiled loop, adapted to ~_CHUNK_WALL_S
         reset_fault = None  # raised inside the loop below, so that the recordings open and close
         self._signal_values = None
         try:
@@ -494,7 +496,9 @@ class Runner:
         Python does); a chunk ends at a recorder sample (at its full buffer where the loop samples), a
         progress step, a Python check (a safety check without a compiled form, the wall clock), a random
         stream used up, a bad command, a failed check; what follows its last step is :meth:`_after_step`."""
-        n = steps_total - steps
+        # a chunk lasts ~_CHUNK_WALL_S of wall time at most: Python handles a signal (Ctrl-C, SIGTERM)
+        # only between chunks, and a whole unrecorded run was one chunk
+        n = min(steps_total - steps, self._chunk_steps)
         if fast.python_checks or self._deadline is not None:  # a Python safety check, the wall clock
             n = min(n, check_every - steps % check_every)
         if self.progress is not None:
@@ -503,7 +507,11 @@ class Runner:
         stop_time = min(self.recorder.due_time() if sampled_in_python else math.inf, fast.valid_until - 1e-12)
         fast.next_tick[0] = self._next_tick
         fast.cursor[0], fast.cursor[1] = self._n, self._last_index
+        wall0 = time.perf_counter()
         k, why = fast.advance(steps, n, stop_time, check_every)
+        wall = time.perf_counter() - wall0
+        if k >= 100 and wall > 0:
+            self._chunk_steps = max(check_every, int(min(k * _CHUNK_WALL_S / wall, 1e12)))
         self._next_tick = float(fast.next_tick[0])
         self._n, self._last_index = int(fast.cursor[0]), int(fast.cursor[1])
         self._last = self._rows[self._last_index]

@@ -63,6 +63,9 @@ def test_the_compiled_loop_records_the_same_samples(tmp_path, monkeypatch, name,
 
     from leg_testbench.record import Recorder
 
+    from leg_testbench import sim
+
+    monkeypatch.setattr(sim, "_CHUNK_WALL_S", math.inf)  # no chunk cut short by the machine's speed
     handbacks = []
     advance = compiled.CompiledRun.advance
     monkeypatch.setattr(compiled.CompiledRun, "advance", lambda self, *a: handbacks.append(1) or advance(self, *a))

@@ -41,6 +41,26 @@ def test_a_signal_ends_the_run_with_readable_recordings_and_a_summary(signum, tm
     assert max(times) / 1e9 > summary["sim_time_s"] - 1.0
 
 
+def test_a_signal_ends_an_unrecorded_compiled_run_at_once(tmp_path):
+    """Without recording or a progress bar nothing made the compiled loop hand back to Python, which
+    handles signals: a 3000 s squat ran to its end (~25 s) before a SIGINT took effect. Its chunks now
+    last ~50 ms of wall time."""
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "leg_testbench", "run", "int2bot-squat", "--duration", "3000",
+                             "--out", str(out), "--quiet", "--no-rerun", "--no-mcap"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not out.exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(4.0)  # past the setup, inside the simulation loop
+    proc.send_signal(signal.SIGINT)
+    sent = time.monotonic()
+    proc.communicate(timeout=30)
+    assert proc.returncode == 130 and time.monotonic() - sent < 5.0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and 0 < summary["sim_time_s"] < 3000
+
+
 def test_default_directories_are_claimed_exclusively(tmp_path):
     base = tmp_path / "runs" / "int2bot-squat-20261217-120000"
     first, second = claim_out_dir(base, unique=True), claim_out_dir(base, unique=True)
