@@ -371,6 +371,10 @@ def _series(layout: _Layout) -> list[_Series]:
         every = np.arange(len(layout.joints))
         out += [_Series(_entity("plots", "joints", leaf), list(layout.joints), leaf, every)
                 for leaf in ("position", "velocity", "effort")]
+    entities = [series.entity for series in out]
+    if len(set(entities)) < len(entities):  # a scalar group under "joints/position/": one entity, two sources
+        clash = sorted({e for e in entities if entities.count(e) > 1})
+        raise ValueError(f"scalar names would share the joints' plot entities: {', '.join(clash)}")
     return out
 
 

@@ -390,3 +390,9 @@ def test_names_longer_than_127_bytes_encode_with_two_byte_lengths():
     js = [protobuf_class(JointStates.get_schema()).FromString(m) for m in _joint_states(layout, samples, t_ns)]
     assert [(j.joints[0].name, j.joints[0].position, j.joints[0].effort) for j in js] == \
         [(f"{long}_j", 0.25, 0.75), (f"{long}_j", -1.5, -4.5)]
+
+
+def test_scalars_that_would_share_a_joint_plot_entity_are_refused(tmp_path):
+    model = mujoco.MjModel.from_xml_string(XML)
+    with pytest.raises(ValueError, match="/plots/joints/position"):
+        Recorder(tmp_path, mcap=False).open(model, ["joints/position/knee"])
