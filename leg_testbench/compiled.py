@@ -558,6 +558,8 @@ def build(runner, model: mujoco.MjModel, data: mujoco.MjData, post, before_tick)
 
 
 def _build(runner, model, data, post, before_tick) -> CompiledRun:
+    from .sim import _BAD_STATE_IDX  # sim imports this module
+
     groups: dict[str, list[Call]] = {g: [] for g in _GROUP_ORDER}
     streams, until, syncs = [], [math.inf], []
 
@@ -611,7 +613,7 @@ def _build(runner, model, data, post, before_tick) -> CompiledRun:
     tail = (values, runner.hold, controller.command, perm, controller.signals, runner._rows, cursor, offsets,
             runner._joint_qpos.astype(np.int64), data.qpos, drives._free_slots.astype(np.int64),
             drives._free_ids.astype(np.int64), data.ctrl, data.qvel, len(lim) > 0, tables,
-            tuple(c for c, _ in streams), runner._warnings, np.array(runner._bad_state, dtype=np.int64),
+            tuple(c for c, _ in streams), runner._warnings, _BAD_STATE_IDX.astype(np.int64),
             int(runner._warnings0), python_checks)
     parts = tuple(call.args for g in _GROUP_ORDER for call in groups[g])
     return CompiledRun(loop_for(groups), (np.uintp(model._address), np.uintp(data._address)), time_view(data),

@@ -35,6 +35,7 @@ import os
 import uuid
 from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Sequence
 
@@ -89,6 +90,15 @@ class _Layout:
     qadr: np.ndarray
     dadr: np.ndarray
     scalars: list[str]
+
+    @cached_property
+    def packed_bodies(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every body but the world, as protobuf.packed_names (the /tf frames): built once, not per chunk."""
+        return protobuf.packed_names(self.bodies[1:])
+
+    @cached_property
+    def packed_joints(self) -> tuple[np.ndarray, np.ndarray]:
+        return protobuf.packed_names(self.joints)
 
 
 def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, i: int, prefix: str) -> str:
@@ -391,12 +401,12 @@ def _frame_transforms(layout: _Layout, c: _Samples, t_ns: np.ndarray) -> list[by
     """foxglove.FrameTransforms: world -> every body, per row."""
     bodies = slice(1, len(layout.bodies))
     return protobuf.frame_transforms(t_ns, c.xpos[:, bodies], _xyzw(c.xquat[:, bodies]), "world",
-                                     protobuf.packed_names(layout.bodies[1:]))
+                                     layout.packed_bodies)
 
 
 def _joint_states(layout: _Layout, c: _Samples, t_ns: np.ndarray) -> list[bytes]:
     """foxglove.JointStates: name, position, velocity, effort of every hinge/slide joint."""
-    return protobuf.joint_states(t_ns, c.q, c.qd, c.tau, protobuf.packed_names(layout.joints))
+    return protobuf.joint_states(t_ns, c.q, c.qd, c.tau, layout.packed_joints)
 
 
 # ---------------------------------------------------------------------------------------------

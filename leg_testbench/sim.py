@@ -33,8 +33,8 @@ from .sensing import SensorSuite
 from .slots import command_problem
 
 _SCALAR_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-# MuJoCo resets the state (or zeroes a bad control) and counts a warning; any of these ends the run.
 _CHUNK_WALL_S = 0.05  # wall time [s] of the compiled loop's longest chunk (how soon a signal is handled)
+# MuJoCo resets the state (or zeroes a bad control) and counts a warning; any of these ends the run.
 _BAD_STATE = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC,
               mujoco.mjtWarning.mjWARN_BADCTRL)
 _BAD_STATE_IDX = np.array([int(w) for w in _BAD_STATE], dtype=np.intp)
@@ -378,7 +378,6 @@ class Runner:
         wall0, cpu0 = time.perf_counter(), time.process_time()
         deadline = wall0 + wall_timeout if wall_timeout is not None else None
         self._deadline, self._warnings0, self._wall_timeout = deadline, warnings0, wall_timeout
-        self._bad_state = tuple(int(w) for w in _BAD_STATE)
         # Divergence and safety are checked every ~5 ms of simulated time (at least every step).
         check_every = max(1, int(round(0.005 / model.opt.timestep)))
         progress_every = max(1, steps_total // 100)
@@ -473,11 +472,8 @@ class Runner:
     def _after_step(self, data: mujoco.MjData, steps: int, check_every: int, progress_due: bool) -> None:
         """What follows a physics step: the recorder's sample, the checks, the progress bar."""
         recorder = self.recorder
-        if recorder is not None:
-            if recorder.due(data.time):
-                recorder.sample(data.time, data, self._last[1:])
-            else:  # the compiled loop took the samples: it hands back with a full buffer
-                recorder.flush_if_full()
+        if recorder is not None and recorder.due(data.time):
+            recorder.sample(data.time, data, self._last[1:])
         if steps % check_every == 0:
             reason = self._check(data, self._warnings0)
             if reason is not None:
@@ -522,6 +518,8 @@ class Runner:
                 f"controller commanded {self.command_names[i]} = {hold[i]} at t={data.time:.4f} s")
         if why == compiled.NEED_NOISE:
             fast.refill()
+        if fast.records:  # the loop took the samples: it hands back with a full buffer to flush
+            self.recorder.flush_if_full()
         if k:  # what follows the chunk's last step (a check the loop found failed raises here, as Python's)
             try:
                 self._after_step(data, steps + k, check_every,

@@ -67,7 +67,7 @@ class PostureInput:
         out[:] = self._values
 
     def compiled(self, model, data, out: np.ndarray):
-        from leg_testbench.compiled import Call, take
+        from leg_testbench.compiled import Call
 
         return (Call(_constant_posture, (self._values, out)),)
 
